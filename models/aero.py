@@ -6,8 +6,10 @@ The six body-axis coefficients are written as
     z = [1, beta, p b/(2V), q cbar/(2V), r b/(2V),
          de, dra, dla, drf, dlf, dr]                      (angles in rad)
 
-where each entry of the 6 x 11 matrix K(alpha) is a C2 cubic spline in alpha
-(rows and columns are named by COEFFICIENTS and REGRESSORS). This is exactly the
+where each entry of the 6 x 11 matrix K(alpha)
+(rows and columns are named by COEFFICIENTS and REGRESSORS) is a C1
+shape-preserving piecewise cubic (PCHIP) in alpha through the values the
+tables give at their breakpoints. This is exactly the
 form of Eqs. 36-41: C_Xo(alpha), C_Xq(alpha), C_Xde(alpha), ... .
 
 Reduction of the wind-tunnel tables (shared/data/faser/README.md):
@@ -55,7 +57,7 @@ _COL = {name: i for i, name in enumerate(REGRESSORS)}
 
 
 class AeroModel:
-    """K(alpha), the 6 x 11 matrix of Eqs. 36-41, as C2 splines in alpha (rad).
+    """K(alpha), the 6 x 11 matrix of Eqs. 36-41, as C1 piecewise cubics in alpha (rad).
 
     Parameters
     ----------

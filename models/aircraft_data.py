@@ -140,7 +140,7 @@ def parse_aircraft(raw, tables, inertia_set=None):
     _check_tables(tables)
     reduction = _get(raw, "aero_reduction", dict)
     j_ref = _positive(reduction, "reference_advance_ratio", "aero_reduction.")
-    for key in ("alpha_fit_range_deg", "beta_slope_range_deg"):
+    for key in ("beta_slope_range_deg",):
         rng = _get(reduction, key, list, "aero_reduction.")
         if len(rng) != 2 or not all(isinstance(v, (int, float)) for v in rng) or rng[0] >= rng[1]:
             raise DataFileError(f"aero_reduction.{key}: must be [low, high] with low < high")

@@ -1,14 +1,14 @@
 """Piecewise-cubic functions of one variable, many outputs at once.
 
-:class:`PiecewiseCubic` holds C2 cubic splines of several quantities on one
-common set of breakpoints, so one interval search and one Horner evaluation
+:class:`PiecewiseCubic` holds C1 piecewise-cubic interpolants of several
+quantities on one common set of breakpoints, so one interval search and one Horner evaluation
 give all of them. It accepts complex arguments (the interval is chosen by the
 real part), which makes complex-step differentiation through it exact.
 """
 import bisect
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PchipInterpolator
 
 
 class PiecewiseCubic:
@@ -33,9 +33,16 @@ class PiecewiseCubic:
 
     @classmethod
     def fit(cls, x, Y):
-        """Not-a-knot cubic spline through samples ``Y`` (n, m) at ``x`` (n,); C2."""
-        spline = CubicSpline(np.asarray(x, float), np.asarray(Y, float), axis=0, bc_type="not-a-knot")
-        # CubicSpline.c has shape (4, n-1, m) in the same power order.
+        """Shape-preserving C1 cubic (PCHIP) through samples ``Y`` (n, m) at ``x`` (n,).
+
+        PCHIP (Fritsch-Carlson) rather than a C2 spline: the tables are sparse
+        in the linear range (-3, 2, 7, 12 deg) and dense and wiggly near stall,
+        and a C2 spline rings from the stall points back into the envelope
+        (overshoots of 20-50 % between 7 and 12 deg were seen); PCHIP does not
+        overshoot between samples and keeps first derivatives continuous.
+        """
+        spline = PchipInterpolator(np.asarray(x, float), np.asarray(Y, float), axis=0)
+        # .c has shape (4, n-1, m) in the same power order.
         return cls(spline.x, np.transpose(spline.c, (1, 0, 2)))
 
     @classmethod

@@ -1,0 +1,168 @@
+"""Command line of the design package: ``python -m design <command> ...``.
+
+Commands
+--------
+trim        trim one flight condition; ``--json`` prints one JSON object
+linearize   trim and linearise one flight condition; ``--json`` prints one JSON object
+locus       trim locus + Jacobian LPV set over a speed x altitude grid -> JSON artifact
+demo        the main job: locus over the paper's envelope, mode table, plots under build/
+
+All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
+and one line on stderr naming the problem.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+BUILD_DIR = "build"
+
+
+def _model(args):
+    from models.aircraft_data import load_aircraft
+    from models.rigid_body import RigidBodyModel
+    return RigidBodyModel(load_aircraft(args.aircraft, inertia_set=args.inertia_set))
+
+
+def _finite(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name}: must be finite, got {text!r}")
+        return value
+    return parse
+
+
+def _add_condition(p):
+    p.add_argument("--aircraft", default="faser", help="aircraft name or data JSON path (default faser)")
+    p.add_argument("--inertia-set", default=None, help="inertia set of the data file (default: the file's choice)")
+    p.add_argument("--speed", type=_finite("speed"), required=True, help="airspeed, m/s")
+    p.add_argument("--altitude", type=_finite("altitude"), default=0.0, help="altitude, m (default 0)")
+    p.add_argument("--gamma", type=_finite("gamma"), default=0.0, help="flight-path angle, rad (default 0)")
+    p.add_argument("--thrust-limit", choices=("propulsion", "none"), default="propulsion",
+                   help="propulsion: thrust within what the propeller gives (default); none: free input as in the paper")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def cmd_trim(args):
+    from design.trim import trim
+    point = trim(_model(args), args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
+    if args.json:
+        print(json.dumps(point.as_dict()))
+    else:
+        d = point.as_dict()
+        print(f"trim at {args.speed:g} m/s, {args.altitude:g} m, gamma {args.gamma:g} rad: "
+              f"alpha {d['alpha_deg']:.3f} deg, elevator {d['elevator_deg']:.3f} deg, thrust {d['thrust_N']:.3f} N "
+              f"(throttle {d['throttle']}), residual {d['residual_norm']:.2e}")
+
+
+def cmd_linearize(args):
+    from design.linearize import linearization_record
+    from design.trim import trim
+    model = _model(args)
+    point = trim(model, args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
+    record = linearization_record(model, point)
+    record["trim"] = point.as_dict()
+    if args.json:
+        print(json.dumps(record))
+    else:
+        np.set_printoptions(precision=4, suppress=True, linewidth=150)
+        print("A_lon (V, alpha, q, theta):\n", np.array(record["A_lon"]))
+        print("B_lon (T, elevator, sym. aileron, sym. flap):\n", np.array(record["B_lon"]))
+        print("A_lat (beta, p, r, phi):\n", np.array(record["A_lat"]))
+
+
+def _run_locus(args):
+    from design.locus import locus_artifact, trim_locus
+    model = _model(args)
+    speeds = np.linspace(args.speed_min, args.speed_max, args.n_speeds)
+    points = trim_locus(model, speeds, args.altitudes, args.gamma, thrust_limit="none")
+    return model, speeds, locus_artifact(model, points, speeds, args.altitudes, args.gamma, "none")
+
+
+def _write_json(path, obj):
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(obj, fh, indent=1)
+
+
+def cmd_locus(args):
+    from design.locus import summarize_locus
+    _, _, artifact = _run_locus(args)
+    _write_json(args.output, artifact)
+    print(json.dumps(summarize_locus(artifact["points"])))
+    print(f"wrote {args.output}")
+
+
+def cmd_demo(args):
+    from design.locus import summarize_locus
+    from design.modes import format_mode_table, mode_table_rows
+    from design.plots import plot_aero_coefficients, plot_root_loci, plot_trim_locus
+    model, speeds, artifact = _run_locus(args)
+    out = args.output_dir
+    _write_json(os.path.join(out, "design", f"{model.data.name}_locus.json"), artifact)
+    points = artifact["points"]
+    print(format_mode_table(mode_table_rows(p for p in points if p["altitude_m"] == args.altitudes[0])))
+    s = summarize_locus(points)
+    print(f"\nlocus: {s['n_points']} points, max trim residual {s['max_residual_norm']:.2e}, "
+          f"alpha {s['alpha_deg_first']:.2f} deg at {speeds[0]:.2f} m/s -> {s['alpha_deg_last']:.2f} deg at "
+          f"{speeds[-1]:.2f} m/s, max |elevator| {s['max_abs_elevator_deg']:.2f} deg, "
+          f"{s['points_beyond_full_throttle']} points need more thrust than full throttle gives")
+    plots = os.path.join(out, "plots")
+    files = plot_aero_coefficients(model.aero, plots) + plot_trim_locus(points, plots) + plot_root_loci(points, plots)
+    print(f"wrote {os.path.join(out, 'design', model.data.name + '_locus.json')} and {len(files)} plots in {plots}")
+
+
+def _add_grid(p):
+    from design.locus import PAPER_SPEED_RANGE
+    p.add_argument("--aircraft", default="faser")
+    p.add_argument("--inertia-set", default=None)
+    p.add_argument("--speed-min", type=_finite("speed-min"), default=PAPER_SPEED_RANGE[0], help="m/s")
+    p.add_argument("--speed-max", type=_finite("speed-max"), default=PAPER_SPEED_RANGE[1], help="m/s")
+    p.add_argument("--n-speeds", type=int, default=30)
+    p.add_argument("--altitudes", type=_finite("altitudes"), nargs="+", default=[0.0], help="m")
+    p.add_argument("--gamma", type=_finite("gamma"), default=0.0, help="rad")
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("trim", help="trim one flight condition")
+    _add_condition(p)
+    p.set_defaults(func=cmd_trim)
+    p = sub.add_parser("linearize", help="trim and linearise one flight condition")
+    _add_condition(p)
+    p.set_defaults(func=cmd_linearize)
+    p = sub.add_parser("locus", help="trim locus and Jacobian LPV set -> JSON")
+    _add_grid(p)
+    p.add_argument("-o", "--output", required=True, help="artifact path (JSON)")
+    p.set_defaults(func=cmd_locus)
+    p = sub.add_parser("demo", help="main job: locus, mode table, plots under build/")
+    _add_grid(p)
+    p.add_argument("--output-dir", default=BUILD_DIR)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "n_speeds", 2) < 2:
+        parser.exit(2, "python -m design: n-speeds: must be at least 2\n")
+    try:
+        args.func(args)
+    except ValueError as err:   # TrimError, DataFileError, AtmosphereRangeError, ...
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        sys.stderr.write(f"python -m design {args.command}: {msg}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

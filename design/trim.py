@@ -1,0 +1,189 @@
+"""Trim: steady, straight, wings-level flight at a given speed, altitude and flight-path angle.
+
+With beta = p = q = r = phi = 0 and the lateral surfaces at zero, the
+lateral equations hold identically (the control-affine aerodynamics have no
+lateral terms at zero sideslip and rates), and the longitudinal conditions
+reduce to one scalar equation in alpha:
+
+* pitch moment zero: Cm = 0 is affine in the elevator, so
+  elevator(alpha) = -(Cm_o(alpha) + flap terms) / Cm_de(alpha);
+* axial force balance (V-dot = 0) is affine in thrust, which gives T(alpha);
+* normal force balance (alpha-dot = 0) is then a scalar function of alpha,
+  solved by a bracketed root finder (Brent) on the rising-lift side of the
+  lift curve. Finally the full 12-state derivative is evaluated and its norm
+  reported as the residual.
+
+Where no trim exists the error says which limit stops it: lift (required
+lift beyond CLmax), the aerodynamic data range in alpha, the elevator
+position limit, or thrust (negative thrust, or more than the propeller and
+motor deliver at full throttle).
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from models.aero import REGRESSORS
+from models.atmosphere import density
+from models.propulsion import Propulsion
+from models.rigid_body import GRAVITY, IDX, INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES, UIDX
+
+RESIDUAL_TOLERANCE = 1e-9
+THRUST_LIMIT_MODES = ("propulsion", "none")
+_E = REGRESSORS.index("elevator")
+
+
+class TrimError(ValueError):
+    """No trim exists, or the root finder failed; the message names the limit."""
+
+
+@dataclass
+class TrimPoint:
+    """One equilibrium (SI units).
+
+    Attributes
+    ----------
+    speed : float, m/s; altitude : float, m; gamma : float, rad
+    alpha, theta, elevator : float, rad
+    thrust : float, N
+    max_thrust : float, N, what the propeller delivers at full throttle here
+    throttle : float or None, throttle for ``thrust`` (None when beyond full throttle)
+    thrust_available : bool, thrust <= max_thrust
+    residual_norm : float, 2-norm of the 12-state derivative less the
+        position and altitude rates
+    x : ndarray (12,), u : ndarray (7,), state and input vectors
+    """
+    speed: float
+    altitude: float
+    gamma: float
+    alpha: float
+    theta: float
+    elevator: float
+    thrust: float
+    max_thrust: float
+    throttle: object
+    thrust_available: bool
+    residual_norm: float
+    x: np.ndarray = field(repr=False)
+    u: np.ndarray = field(repr=False)
+
+    def as_dict(self):
+        """JSON-ready summary with unit-suffixed keys."""
+        return {
+            "speed_m_s": self.speed, "altitude_m": self.altitude, "gamma_rad": self.gamma,
+            "alpha_rad": self.alpha, "theta_rad": self.theta, "elevator_rad": self.elevator,
+            "thrust_N": self.thrust, "max_thrust_N": self.max_thrust, "throttle": self.throttle,
+            "thrust_available": self.thrust_available, "residual_norm": self.residual_norm,
+            "alpha_deg": math.degrees(self.alpha), "elevator_deg": math.degrees(self.elevator),
+            "state_names": list(STATE_NAMES), "x": self.x.tolist(),
+            "input_names": list(INPUT_NAMES), "u": self.u.tolist(),
+        }
+
+
+def trim(model, speed, altitude, gamma=0.0, thrust_limit="propulsion", propulsion=None):
+    """Trim for straight, wings-level flight.
+
+    Parameters
+    ----------
+    model : RigidBodyModel
+    speed : float, m/s (airspeed)
+    altitude : float, m (0-20000)
+    gamma : float, rad, flight-path angle (positive climbing)
+    thrust_limit : {"propulsion", "none"}
+        "propulsion": the thrust must lie in [0, full-throttle thrust of the
+        propeller/motor model]; "none": thrust is the free input of the
+        quasi-LPV paper (only T >= 0 is required) and ``thrust_available``
+        reports whether the propeller could deliver it.
+    propulsion : Propulsion, optional
+
+    Returns
+    -------
+    TrimPoint
+
+    Raises
+    ------
+    TrimError
+        One line naming the limit that prevents trim.
+    """
+    for name, value in (("speed", speed), ("altitude", altitude), ("gamma", gamma)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise TrimError(f"{name}: must be a finite number, got {value!r}")
+    if speed <= 0.0:
+        raise TrimError(f"speed: must be positive, got {speed} m/s")
+    if abs(gamma) >= math.pi / 2:
+        raise TrimError(f"gamma: {gamma} rad is not a flight-path angle of steady flight")
+    if thrust_limit not in THRUST_LIMIT_MODES:
+        raise TrimError(f"thrust_limit: must be one of {THRUST_LIMIT_MODES}, got {thrust_limit!r}")
+    try:
+        rho = density(altitude)
+    except ValueError as err:
+        raise TrimError(str(err)) from None
+    propulsion = propulsion or Propulsion(model.data)
+    m, g = model.mass, GRAVITY
+    qS = 0.5 * rho * speed * speed * model.S
+    a_lo, a_hi = model.aero.alpha_range
+
+    def balance(alpha):
+        """(elevator, thrust, normal-force residual in N) at alpha."""
+        K = model.aero.matrix(alpha)
+        CXo, CZo, Cmo = K[0, 0], K[2, 0], K[4, 0]
+        elevator = -Cmo / K[4, _E]
+        CX = CXo + K[0, _E] * elevator
+        CZ = CZo + K[2, _E] * elevator
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        thrust = (-qS * (CX * ca + CZ * sa) + m * g * math.sin(gamma)) / ca
+        X = qS * CX + thrust
+        Z = qS * CZ
+        return elevator, thrust, Z * ca - X * sa + m * g * math.cos(gamma)
+
+    # The normal-force residual falls as lift rises with alpha; scan for the
+    # first sign change on a fine grid, then refine by Brent's method.
+    grid = np.linspace(a_lo, a_hi, 400)
+    resid = np.array([balance(a)[2] for a in grid])
+    lift_needed = m * g * math.cos(gamma) / qS
+    if resid[0] < 0.0:
+        raise TrimError(
+            f"lift: at {speed:g} m/s the lift at the lowest tabulated alpha ({math.degrees(a_lo):.1f} deg) "
+            f"already exceeds the weight (CL required {lift_needed:.3f}); outside the aerodynamic data range")
+    change = np.nonzero(resid[:-1] * resid[1:] <= 0.0)[0]
+    if change.size == 0:
+        best = grid[int(np.argmin(resid))]
+        raise TrimError(
+            f"lift: no trim at {speed:g} m/s, {altitude:g} m: the required lift coefficient "
+            f"{lift_needed:.3f} exceeds CLmax (best at alpha {math.degrees(best):.1f} deg)")
+    i = int(change[0])
+    alpha = brentq(lambda a: balance(a)[2], grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+    elevator, thrust, _ = balance(alpha)
+
+    limit = model.data.surface_limit
+    if abs(elevator) > limit:
+        raise TrimError(
+            f"elevator: trim at {speed:g} m/s needs {math.degrees(elevator):.1f} deg, beyond the "
+            f"+-{math.degrees(limit):.0f} deg position limit")
+    if thrust < 0.0:
+        raise TrimError(
+            f"thrust: trim at {speed:g} m/s, gamma {gamma:g} rad needs negative thrust ({thrust:.2f} N)")
+    max_thrust = propulsion.max_thrust(speed, rho)
+    available = thrust <= max_thrust
+    if thrust_limit == "propulsion" and not available:
+        raise TrimError(
+            f"thrust: trim at {speed:g} m/s, {altitude:g} m needs {thrust:.2f} N but full throttle "
+            f"gives {max_thrust:.2f} N")
+    throttle = propulsion.throttle_for_thrust(thrust, speed, rho) if available else None
+
+    x = np.zeros(N_STATES)
+    x[IDX["V"]], x[IDX["alpha"]], x[IDX["theta"]], x[IDX["h"]] = speed, alpha, alpha + gamma, altitude
+    u = np.zeros(N_INPUTS)
+    u[UIDX["thrust"]], u[UIDX["elevator"]] = thrust, elevator
+    xdot = model.derivatives(x, u)
+    residual = float(np.linalg.norm(xdot[:IDX["h"]]))  # position and altitude rates excluded
+    if not residual <= RESIDUAL_TOLERANCE:
+        raise TrimError(
+            f"residual: trim at {speed:g} m/s did not converge (derivative norm {residual:.3g} > "
+            f"{RESIDUAL_TOLERANCE:g})")
+    return TrimPoint(speed=float(speed), altitude=float(altitude), gamma=float(gamma),
+                     alpha=float(alpha), theta=float(alpha + gamma), elevator=float(elevator),
+                     thrust=float(thrust), max_thrust=float(max_thrust),
+                     throttle=None if throttle is None else float(throttle),
+                     thrust_available=bool(available), residual_norm=residual, x=x, u=u)

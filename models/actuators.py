@@ -1,0 +1,114 @@
+"""Actuator dynamics: control surfaces and engine.
+
+Each control surface is a first-order lag with position and rate limits::
+
+    delta_dot = clip(bandwidth * (sat(cmd) - delta), -rate_limit, +rate_limit)
+    sat(cmd)  = clip(cmd, -position_limit, +position_limit)
+
+so a surface that starts inside its position limits stays inside them (the
+right-hand side always points towards sat(cmd), which is inside). Below the
+rate limit, that is for |sat(cmd) - delta| < rate_limit / bandwidth (about
+3 deg with the FASER data), the response to a step is exactly
+delta(t) = cmd + (delta0 - cmd) exp(-bandwidth t).
+
+The engine (motor and propeller spinning up) is a first-order lag on thrust::
+
+    T_dot = (sat(T_cmd) - T) / tau_e,   sat = clip to [0, T_max]
+
+with T_max, the thrust available at full throttle, supplied by the caller
+(:class:`models.plant.AircraftPlant` holds it over one integration step).
+
+Units: rad, rad/s, N, s. Faults (loss of effectiveness, stuck, bias) are
+applied by the plant, not here: see :mod:`models.faults`.
+"""
+import math
+
+import numpy as np
+
+
+class ActuatorError(ValueError):
+    """An actuator argument of the wrong shape or value."""
+
+
+class ActuatorBank:
+    """The six control-surface actuators of one aircraft.
+
+    Parameters
+    ----------
+    data : AircraftData
+        Uses ``surfaces`` (names, in input order), ``surface_limit`` (rad),
+        ``surface_rate_limit`` (rad/s) and ``actuator_bandwidth`` (rad/s).
+
+    Attributes
+    ----------
+    names : tuple of str (6,), surface names in state/command order
+    n : int, 6
+    position_limit : ndarray (6,), rad
+    rate_limit : ndarray (6,), rad/s
+    bandwidth : ndarray (6,), rad/s
+    """
+
+    def __init__(self, data):
+        self.names = tuple(data.surfaces)
+        self.n = len(self.names)
+        self.position_limit = np.full(self.n, float(data.surface_limit))
+        self.rate_limit = np.full(self.n, float(data.surface_rate_limit))
+        self.bandwidth = np.full(self.n, float(data.actuator_bandwidth))
+        self._neg_position_limit = -self.position_limit
+        self._neg_rate_limit = -self.rate_limit
+
+    def saturate(self, command):
+        """Commands clipped to the position limits, ndarray (6,), rad."""
+        return np.minimum(np.maximum(command, self._neg_position_limit), self.position_limit)
+
+    def derivatives(self, state, command):
+        """Surface rates delta_dot, ndarray (6,), rad/s.
+
+        Parameters
+        ----------
+        state : ndarray (6,), surface positions delta, rad
+        command : ndarray (6,), surface commands, rad (any value; clipped to the limits)
+        """
+        rate = self.bandwidth * (self.saturate(command) - state)
+        return np.minimum(np.maximum(rate, self._neg_rate_limit), self.rate_limit)
+
+    def clip_state(self, state):
+        """Surface positions projected onto the position limits, ndarray (6,), rad."""
+        return self.saturate(state)
+
+    def check_state(self, state, what="surface position"):
+        """Raise ActuatorError naming the surface when a position is outside its limits."""
+        for i, name in enumerate(self.names):
+            if not abs(state[i]) <= self.position_limit[i]:
+                raise ActuatorError(
+                    f"{name}: {what} {state[i]!r} rad is outside +-{self.position_limit[i]:.6g} rad")
+
+
+class Engine:
+    """First-order thrust lag of the motor and propeller.
+
+    Parameters
+    ----------
+    data : AircraftData
+        Uses ``engine_time_constant`` (s).
+    """
+
+    def __init__(self, data):
+        self.time_constant = float(data.engine_time_constant)
+        self._inv_tau = 1.0 / self.time_constant
+
+    def derivative(self, thrust, command, max_thrust):
+        """Thrust rate T_dot (N/s) = (clip(command, 0, max_thrust) - thrust) / tau_e.
+
+        Parameters
+        ----------
+        thrust : float, N, the engine state
+        command : float, N
+        max_thrust : float, N, >= 0 (thrust at full throttle, held by the caller)
+        """
+        if not (max_thrust >= 0.0 and math.isfinite(max_thrust)):
+            raise ActuatorError(f"max_thrust: must be finite and >= 0, got {max_thrust!r} N")
+        cmd = command if command < max_thrust else max_thrust
+        if cmd < 0.0:
+            cmd = 0.0
+        return (cmd - thrust) * self._inv_tau

@@ -148,10 +148,16 @@ def trim(model, speed, altitude, gamma=0.0, thrust_limit="propulsion", propulsio
             f"already exceeds the weight (CL required {lift_needed:.3f}); outside the aerodynamic data range")
     change = np.nonzero(resid[:-1] * resid[1:] <= 0.0)[0]
     if change.size == 0:
-        best = grid[int(np.argmin(resid))]
+        cl = []
+        for a in grid:
+            K = model.aero.matrix(a)
+            de = -K[4, 0] / K[4, _E]
+            CX, CZ = K[0, 0] + K[0, _E] * de, K[2, 0] + K[2, _E] * de
+            cl.append(-CZ * math.cos(a) + CX * math.sin(a))
+        k = int(np.argmax(cl))
         raise TrimError(
             f"lift: no trim at {speed:g} m/s, {altitude:g} m: the required lift coefficient "
-            f"{lift_needed:.3f} exceeds CLmax (best at alpha {math.degrees(best):.1f} deg)")
+            f"{lift_needed:.3f} exceeds CLmax {cl[k]:.3f} (trimmed, at alpha {math.degrees(grid[k]):.1f} deg)")
     i = int(change[0])
     alpha = brentq(lambda a: balance(a)[2], grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
     elevator, thrust, _ = balance(alpha)

@@ -1,4 +1,5 @@
-"""International Standard Atmosphere (ISA, = US Standard Atmosphere 1976) from 0 to 20 km.
+"""International Standard Atmosphere (ISA, = US Standard Atmosphere 1976) from 0 to 20 km
+(accepted down to -1 km so that simulations and finite differences at sea level work).
 
 Altitude inputs are geometric altitudes in metres; they are converted to
 geopotential altitude before the layer formulas are applied, as the standard
@@ -19,7 +20,7 @@ H_TROPOPAUSE = 11000.0  # m, geopotential
 T_TROPOPAUSE = T0 + LAPSE * H_TROPOPAUSE
 P_TROPOPAUSE = P0 * (T_TROPOPAUSE / T0) ** (-G0 / (LAPSE * R_AIR))
 MAX_ALTITUDE = 20000.0  # m, geometric; the model's upper limit
-MIN_ALTITUDE = 0.0
+MIN_ALTITUDE = -1000.0  # m; the tropospheric formula holds below sea level too (the 1976 tables start at -5 km)
 
 
 class AtmosphereRangeError(ValueError):
@@ -50,7 +51,7 @@ def isa(h):
     h_real = h.real if isinstance(h, complex) else h
     if not (MIN_ALTITUDE - 1e-9 <= h_real <= MAX_ALTITUDE + 1e-9) or h_real != h_real:
         raise AtmosphereRangeError(
-            f"altitude: {h_real!r} m is outside the ISA model range 0-20000 m")
+            f"altitude: {h_real!r} m is outside the ISA model range -1000 to 20000 m")
     H = geopotential_altitude(h)
     H_real = H.real if isinstance(H, complex) else H
     if H_real <= H_TROPOPAUSE:

@@ -1,0 +1,301 @@
+"""The assembled aircraft plant: rigid body + surface actuators + engine + faults.
+
+State x (19), SI units::
+
+    0-11   V, alpha, beta, p, q, r, phi, theta, psi, h, north, east
+           (the rigid-body state of :mod:`models.rigid_body`)
+    12-17  delta_elevator, delta_right_aileron, delta_left_aileron,
+           delta_right_flap, delta_left_flap, delta_rudder   (actuator positions, rad)
+    18     thrust                                            (engine state, N)
+
+Commands (7): thrust_cmd (N) and elevator_cmd, right_aileron_cmd,
+left_aileron_cmd, right_flap_cmd, left_flap_cmd, rudder_cmd (rad).
+
+The airframe sees the faulted actuator outputs (:mod:`models.faults`)::
+
+    u = effectiveness * [thrust, delta_...] + bias + additive
+
+and a stuck channel has its actuator derivative set to zero. Thrust
+available at full throttle, max_thrust, is held constant over one call of
+:meth:`AircraftPlant.step_rk4` (computed once from the airspeed and altitude
+at the start of the call, floored at zero); so are the commands and the
+faults (a zero-order hold, as a co-simulation master gives them).
+"""
+import math
+
+import numpy as np
+
+from .actuators import ActuatorBank, Engine
+from .atmosphere import G0, density
+from .faults import CHANNELS, ChannelFaults
+from .propulsion import Propulsion
+from .rigid_body import STATE_NAMES as RIGID_STATE_NAMES, RigidBodyModel
+
+SURFACES = CHANNELS[1:]
+SURFACE_STATE_NAMES = tuple("delta_" + s for s in SURFACES)
+STATE_NAMES = RIGID_STATE_NAMES + SURFACE_STATE_NAMES + ("thrust",)
+STATE_UNITS = ("m/s", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad", "rad", "rad", "m", "m", "m") \
+    + ("rad",) * 6 + ("N",)
+COMMAND_NAMES = ("thrust_cmd",) + tuple(s + "_cmd" for s in SURFACES)
+COMMAND_UNITS = ("N",) + ("rad",) * 6
+OUTPUT_NAMES = RIGID_STATE_NAMES + ("gamma",) + SURFACE_STATE_NAMES \
+    + tuple(s + "_eff" for s in SURFACES) + ("thrust", "thrust_eff", "throttle", "nz")
+N_STATES = len(STATE_NAMES)
+N_COMMANDS = len(COMMAND_NAMES)
+IDX = {name: i for i, name in enumerate(STATE_NAMES)}
+CIDX = {name: i for i, name in enumerate(COMMAND_NAMES)}
+_N_RIGID = len(RIGID_STATE_NAMES)
+_SURF = slice(_N_RIGID, _N_RIGID + 6)
+_T = _N_RIGID + 6
+_HEALTHY = ChannelFaults.healthy()
+
+
+class PlantInputError(ValueError):
+    """A state, command or argument given to the plant is not usable; the message names it."""
+
+
+class AircraftPlant:
+    """Nonlinear aircraft with actuator and engine dynamics and actuator faults.
+
+    Parameters
+    ----------
+    data : AircraftData
+
+    Attributes
+    ----------
+    rigid_body : RigidBodyModel
+    actuators : ActuatorBank
+    engine : Engine
+    propulsion : Propulsion
+    state_names, command_names, output_names : tuple of str
+    """
+
+    state_names = STATE_NAMES
+    command_names = COMMAND_NAMES
+    output_names = OUTPUT_NAMES
+
+    def __init__(self, data):
+        self.data = data
+        self.rigid_body = RigidBodyModel(data)
+        self.actuators = ActuatorBank(data)
+        self.engine = Engine(data)
+        self.propulsion = Propulsion(data)
+        if self.actuators.names != SURFACES:
+            raise PlantInputError(f"data.surfaces: {self.actuators.names} must be {SURFACES}")
+
+    # ------------------------------------------------------------------ set-up
+    def initial_state(self, trim):
+        """State vector (19,) from a dict of named values.
+
+        Parameters
+        ----------
+        trim : dict
+            Must give ``V`` (m/s, > 0) and ``h`` (m); may give any other
+            rigid-body state (``alpha``, ``beta``, ``p``, ..., ``east``), the
+            surface positions by surface name (``elevator``, ``right_aileron``,
+            ..., rad) and ``thrust`` (N, >= 0). Anything not given is zero.
+        """
+        x = np.zeros(N_STATES)
+        for key in ("V", "h"):
+            if key not in trim:
+                raise PlantInputError(f"trim.{key}: missing")
+        for key, value in trim.items():
+            if key in IDX and key != "thrust" and not key.startswith("delta_"):
+                i = IDX[key]
+            elif key in SURFACES:
+                i = IDX["delta_" + key]
+            elif key == "thrust":
+                i = _T
+            else:
+                known = RIGID_STATE_NAMES + SURFACES + ("thrust",)
+                raise PlantInputError(f"trim.{key}: unknown key; known: {', '.join(known)}")
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise PlantInputError(f"trim.{key}: must be a number, got {value!r}") from None
+            if not math.isfinite(v):
+                raise PlantInputError(f"trim.{key}: {v!r} is not finite")
+            x[i] = v
+        if not x[0] > 0.0:
+            raise PlantInputError(f"trim.V: airspeed must be positive, got {x[0]!r} m/s")
+        if x[_T] < 0.0:
+            raise PlantInputError(f"trim.thrust: must be >= 0, got {x[_T]!r} N")
+        lim = self.actuators.position_limit
+        for k, name in enumerate(SURFACES):
+            if abs(x[_N_RIGID + k]) > lim[k]:
+                raise PlantInputError(
+                    f"trim.{name}: {x[_N_RIGID + k]!r} rad is outside the position limit +-{lim[k]:.6g} rad")
+        return x
+
+    def hold_commands(self, x):
+        """Commands (7,) that hold the actuators where state ``x`` has them (thrust, surfaces)."""
+        x = self._checked(x, N_STATES, "state", STATE_NAMES)
+        return np.concatenate(((x[_T],), x[_SURF]))
+
+    def max_thrust(self, x):
+        """Thrust available at full throttle (N, floored at 0) at the airspeed and altitude of ``x``."""
+        return max(0.0, self.propulsion.max_thrust(float(x[0]), density(float(x[9]))))
+
+    # ------------------------------------------------------------------ dynamics
+    def derivatives(self, x, commands, faults=None, max_thrust=None):
+        """State derivative dx/dt, ndarray (19,).
+
+        Parameters
+        ----------
+        x : array_like (19,), state (see module docstring)
+        commands : array_like (7,), thrust command (N) and six surface commands (rad)
+        faults : ChannelFaults, optional (None: healthy)
+        max_thrust : float, optional
+            N, the upper limit of the engine's thrust saturation. None:
+            computed from x (what :meth:`step_rk4` holds over a step).
+
+        Raises
+        ------
+        PlantInputError
+            NaN/inf or wrong shape in x, commands or max_thrust, or V <= 0
+            (the message names the entry, e.g. ``commands[elevator_cmd]``).
+        """
+        x = self._checked(x, N_STATES, "state", STATE_NAMES)
+        u = self._checked(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        faults = self._checked_faults(faults)
+        if max_thrust is None:
+            max_thrust = self.max_thrust(x)
+        elif not (math.isfinite(max_thrust) and max_thrust >= 0.0):
+            raise PlantInputError(f"max_thrust: must be finite and >= 0, got {max_thrust!r} N")
+        return self._f(x, u, faults, float(max_thrust))
+
+    def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1):
+        """Advance the state by ``dt`` with ``substeps`` classical RK4 steps.
+
+        Commands, faults and max_thrust (from the airspeed and altitude at the
+        start of the call) are held over the whole call. After each substep
+        the surface positions are projected onto their limits (a safeguard:
+        the dynamics already keep them inside).
+
+        Parameters
+        ----------
+        x : array_like (19,)
+        commands : array_like (7,)
+        faults : ChannelFaults, optional
+        dt : float, s, > 0
+        substeps : int, >= 1
+
+        Returns
+        -------
+        ndarray (19,), the state at t + dt
+
+        Raises
+        ------
+        PlantInputError
+            Bad input (named), or the state turned non-finite during the step.
+        """
+        x = self._checked(x, N_STATES, "state", STATE_NAMES)
+        u = self._checked(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        faults = self._checked_faults(faults)
+        if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0.0):
+            raise PlantInputError(f"dt: must be a finite positive number, got {dt!r} s")
+        if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+            raise PlantInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
+        T_max = self.max_thrust(x)
+        h = float(dt) / int(substeps)
+        f = self._f
+        saturate = self.actuators.saturate
+        x = x.copy()
+        for _ in range(int(substeps)):
+            k1 = f(x, u, faults, T_max)
+            k2 = f(x + 0.5 * h * k1, u, faults, T_max)
+            k3 = f(x + 0.5 * h * k2, u, faults, T_max)
+            k4 = f(x + h * k3, u, faults, T_max)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            x[_SURF] = saturate(x[_SURF])
+        if not np.all(np.isfinite(x)):
+            i = int(np.flatnonzero(~np.isfinite(x))[0])
+            raise PlantInputError(f"state[{STATE_NAMES[i]}]: became {x[i]!r} during the step")
+        return x
+
+    def _f(self, x, u, faults, T_max):
+        act = np.empty(7)
+        act[0] = x[_T]
+        act[1:] = x[_SURF]
+        u_air = faults.apply(act)
+        dx = np.empty(N_STATES)
+        dx[:_N_RIGID] = self.rigid_body.derivatives(x[:_N_RIGID], u_air)
+        dx[_SURF] = self.actuators.derivatives(x[_SURF], u[1:])
+        dx[_T] = self.engine.derivative(x[_T], u[0], T_max)
+        stuck = faults.stuck
+        if stuck.any():
+            dx[_T] = 0.0 if stuck[0] else dx[_T]
+            dx[_SURF][stuck[1:]] = 0.0
+        return dx
+
+    # ------------------------------------------------------------------ outputs
+    def outputs(self, x, faults=None):
+        """Measured signals, a dict keyed by OUTPUT_NAMES (in that order).
+
+        Keys
+        ----
+        V ... east : the 12 rigid-body states (SI)
+        gamma : flight-path angle, rad, asin(-(NED down velocity) / V)
+        delta_<surface> : actuator positions, rad
+        <surface>_eff : deflections delivered to the airframe (after faults), rad
+        thrust : engine state, N;  thrust_eff : thrust delivered (after faults), N
+        throttle : throttle that would give the engine state's thrust at the
+            current V and altitude (thrust clipped to [min_thrust, max_thrust]
+            first, so within [throttle_cut_in, throttle_max])
+        nz : load factor along the body -z axis, -qbar S CZ / (m g)
+            (1 in level flight; thrust is along body x and does not enter)
+        """
+        x = self._checked(x, N_STATES, "state", STATE_NAMES)
+        faults = self._checked_faults(faults)
+        act = np.empty(7)
+        act[0] = x[_T]
+        act[1:] = x[_SURF]
+        u_air = faults.apply(act)
+        V, alpha, beta, phi, theta = x[0], x[1], x[2], x[6], x[7]
+        ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+        sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        hdot = V * (ca * cb * st - sb * sp * ct - sa * cb * cp * ct)
+        gamma = math.asin(max(-1.0, min(1.0, hdot / V)))
+        rho = density(float(x[9]))
+        prop = self.propulsion
+        T_max = prop.max_thrust(float(V), rho)
+        T_min = prop.min_thrust(float(V), rho)
+        T = min(max(float(x[_T]), T_min), T_max)
+        throttle = prop.throttle_for_thrust(T, float(V), rho)
+        C, qbar = self.rigid_body.forces_and_moments(x[:_N_RIGID], u_air)
+        nz = -qbar * self.rigid_body.S * C[2] / (self.rigid_body.mass * G0)
+        out = {name: float(x[i]) for i, name in enumerate(RIGID_STATE_NAMES)}
+        out["gamma"] = gamma
+        for k, s in enumerate(SURFACES):
+            out["delta_" + s] = float(x[_N_RIGID + k])
+        for k, s in enumerate(SURFACES):
+            out[s + "_eff"] = float(u_air[1 + k])
+        out["thrust"] = float(x[_T])
+        out["thrust_eff"] = float(u_air[0])
+        out["throttle"] = float(throttle)
+        out["nz"] = float(nz)
+        return out
+
+    # ------------------------------------------------------------------ checks
+    @staticmethod
+    def _checked(v, n, what, names):
+        try:
+            arr = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise PlantInputError(f"{what}: must be {n} numbers ({', '.join(names)})") from None
+        if arr.shape != (n,):
+            raise PlantInputError(f"{what}: shape {arr.shape} must be ({n},) ({', '.join(names)})")
+        if not np.all(np.isfinite(arr)):
+            i = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise PlantInputError(f"{what}[{names[i]}]: {arr[i]!r} is not finite")
+        if what == "state" and not arr[0] > 0.0:
+            raise PlantInputError(f"state[V]: airspeed must be positive, got {arr[0]!r} m/s")
+        return arr
+
+    @staticmethod
+    def _checked_faults(faults):
+        if faults is None:
+            return _HEALTHY
+        if not isinstance(faults, ChannelFaults):
+            raise PlantInputError(f"faults: must be a ChannelFaults or None, got {type(faults).__name__}")
+        return faults

@@ -72,7 +72,7 @@ def test_trim_is_an_equilibrium_with_hold_commands(plant, trim_state):
 def test_rk4_matches_solve_ivp_fault_free(plant, trim_state):
     x0 = trim_state
     cmd = plant.hold_commands(x0)
-    cmd[IDX["thrust"] - 12 - 6] += 3.0                  # thrust command +3 N
+    cmd[0] += 3.0                                       # thrust command +3 N
     cmd[1] += 2 * math.pi / 180                         # elevator +2 deg (rate limit inactive)
     cmd[2] += 1 * math.pi / 180                         # right aileron +1 deg
     cmd[6] -= 1 * math.pi / 180                         # rudder -1 deg

@@ -120,7 +120,9 @@ Deviations from the printed equations (each has a test)
    conditions the paper states loosely ("q zero, V, alpha, theta at trim"):
    * q = 0: otherwise the phi row misses q sin(phi) tan(theta), the p, r rows
      miss the gyroscopic terms J_sub^-1 q [Jxz p + (Jyy - Jzz) r,
-     (Jxx - Jyy) p - Jxz r] and the beta row the q-derivative forces;
+     (Jxx - Jyy) p - Jxz r] and the beta row the q-derivative force
+     -qS S_b cbar/(2 m V^2) (CX_q C_a + CZ_q S_a) q (tiny for FASER, whose
+     q force is pure lift at the spline breakpoints);
    * Jxy = Jyz = 0 (J_sub of Eq. 81);
    * the p, r and phi rows are then exact for ANY V, alpha, theta and
      longitudinal inputs (for FASER Cl, Cn do not depend on them);

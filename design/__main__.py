@@ -6,6 +6,7 @@ trim        trim one flight condition; ``--json`` prints one JSON object
 linearize   trim and linearise one flight condition; ``--json`` prints one JSON object
 locus       trim locus + Jacobian LPV set over a speed x altitude grid -> JSON artifact
 demo        the main job: locus over the paper's envelope, mode table, plots under build/
+stability   extended local stability (Shin, Definition 2) over a V x alpha grid -> JSON (+ plot)
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -117,6 +118,33 @@ def cmd_demo(args):
     plots = os.path.join(out, "plots")
     files = plot_aero_coefficients(model.aero, plots) + plot_trim_locus(points, plots) + plot_root_loci(points, plots)
     print(f"wrote {os.path.join(out, 'design', model.data.name + '_locus.json')} and {len(files)} plots in {plots}")
+    from design.extended_stability import demo_extended_stability
+    _, stab_files, line = demo_extended_stability(model, out, altitude=args.altitudes[0])
+    print(line)
+
+
+def _grid_spec(text):
+    """'10x10' -> (n speeds, n alphas)."""
+    parts = text.lower().split("x")
+    try:
+        nv, na = (int(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"grid: expected NxM (speeds x alphas), got {text!r}") from None
+    if nv < 1 or na < 1:
+        raise argparse.ArgumentTypeError(f"grid: both sizes must be at least 1, got {text!r}")
+    return nv, na
+
+
+def cmd_stability(args):
+    from design.extended_stability import extended_stability, summarize_stability, write_stability_outputs
+    result = extended_stability(
+        _model(args), altitude=args.altitude, grid=args.grid, n_equilibria=args.n_equilibria,
+        epsilon=args.epsilon, t_final=args.t_final, settle_time=args.settle_time,
+        early_stop=not args.no_early_stop, method=args.method)
+    result["created_by"] = "python -m design stability"
+    files = write_stability_outputs(result, args.output, args.plot_dir)
+    print(summarize_stability(result))
+    print("wrote " + " and ".join(files))
 
 
 def _add_grid(p):
@@ -147,6 +175,20 @@ def build_parser():
     _add_grid(p)
     p.add_argument("--output-dir", default=BUILD_DIR)
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("stability", help="extended local stability (Shin, Definition 2) -> JSON (+ plot)")
+    p.add_argument("--aircraft", default="faser")
+    p.add_argument("--inertia-set", default=None)
+    p.add_argument("--grid", type=_grid_spec, default=(10, 10), help="speeds x alphas, default 10x10")
+    p.add_argument("--altitude", type=_finite("altitude"), default=0.0, help="m (default 0)")
+    p.add_argument("--n-equilibria", type=int, default=16, help="trims along the locus (default 16)")
+    p.add_argument("--epsilon", type=_finite("epsilon"), default=0.01, help="Eq. 5 bound on the weighted error")
+    p.add_argument("--t-final", type=_finite("t-final"), default=300.0, help="horizon, s (default 300)")
+    p.add_argument("--settle-time", type=_finite("settle-time"), default=200.0, help="T of Eq. 5, s (default 200)")
+    p.add_argument("--method", choices=("LSODA", "RK45", "DOP853", "Radau", "BDF"), default="LSODA")
+    p.add_argument("--no-early-stop", action="store_true", help="integrate every point to t_final")
+    p.add_argument("-o", "--output", required=True, help="result path (JSON)")
+    p.add_argument("--plot-dir", default=None, help="write extended_stability.png here")
+    p.set_defaults(func=cmd_stability)
     return parser
 
 

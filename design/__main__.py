@@ -7,6 +7,7 @@ linearize   trim and linearise one flight condition; ``--json`` prints one JSON 
 locus       trim locus + Jacobian LPV set over a speed x altitude grid -> JSON artifact
 demo        the main job: locus over the paper's envelope, mode table, plots under build/
 stability   extended local stability (Shin, Definition 2) over a V x alpha grid -> JSON (+ plot)
+fdi         geometric LPV FDI filter bank from an affine LPV model file -> JSON
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -189,6 +190,8 @@ def build_parser():
     p.add_argument("-o", "--output", required=True, help="result path (JSON)")
     p.add_argument("--plot-dir", default=None, help="write extended_stability.png here")
     p.set_defaults(func=cmd_stability)
+    from design.fdi_geometric import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
+    add_fdi_parser(sub)
     return parser
 
 

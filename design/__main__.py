@@ -8,6 +8,9 @@ locus       trim locus + Jacobian LPV set over a speed x altitude grid -> JSON a
 demo        the main job: locus over the paper's envelope, mode table, plots under build/
 stability   extended local stability (Shin, Definition 2) over a V x alpha grid -> JSON (+ plot)
 fdi         geometric LPV FDI filter bank from an affine LPV model file -> JSON
+fdi-model   affine LPV longitudinal model of the aircraft for FDI -> affine LPV model file (JSON)
+hinf        LTI H-infinity flight-path-angle / airspeed controller -> lti-controller JSON
+fdi-sim     closed-loop FDI experiment (controller + filter bank on the nonlinear and LPV plants)
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -192,6 +195,12 @@ def build_parser():
     p.set_defaults(func=cmd_stability)
     from design.fdi_geometric import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
     add_fdi_parser(sub)
+    from design.fdi_model import add_fdi_model_parser   # fdi-model --aircraft faser -o MODEL.json
+    add_fdi_model_parser(sub)
+    from design.hinf_controller import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
+    add_hinf_parser(sub)
+    from design.fdi_closed_loop import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
+    add_fdi_sim_parser(sub)
     return parser
 
 

@@ -11,6 +11,7 @@ fdi         geometric LPV FDI filter bank from an affine LPV model file -> JSON
 fdi-model   affine LPV longitudinal model of the aircraft for FDI -> affine LPV model file (JSON)
 hinf        LTI H-infinity flight-path-angle / airspeed controller -> lti-controller JSON
 fdi-sim     closed-loop FDI experiment (controller + filter bank on the nonlinear and LPV plants)
+polytopic   Fujimori descriptor polytopic model + GS-dsc gains -> JSON (+ nu-gap/margin maps, plots)
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -201,6 +202,8 @@ def build_parser():
     add_hinf_parser(sub)
     from design.fdi_closed_loop import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
     add_fdi_sim_parser(sub)
+    from design.polytopic_cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
+    add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
     return parser
 
 

@@ -12,6 +12,7 @@ fdi-model   affine LPV longitudinal model of the aircraft for FDI -> affine LPV 
 hinf        LTI H-infinity flight-path-angle / airspeed controller -> lti-controller JSON
 fdi-sim     closed-loop FDI experiment (controller + filter bank on the nonlinear and LPV plants)
 polytopic   Fujimori descriptor polytopic model + GS-dsc gains -> JSON (+ nu-gap/margin maps, plots)
+qlpv        quasi-LPV model of the longitudinal motion over (V, alpha) (Shin) -> JSON (+ plots)
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -204,6 +205,8 @@ def build_parser():
     add_fdi_sim_parser(sub)
     from design.polytopic_cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
     add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
+    from design.qlpv import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json
+    add_qlpv_parser(sub)
     return parser
 
 

@@ -11,6 +11,9 @@ bash scripts/ensure_venv.sh
 
 export PYTHONPATH="$ROOT"
 export MPLBACKEND=Agg
+# Small matrices everywhere: threaded BLAS only adds contention on 2 cores (10x slower
+# scipy.linalg calls were measured under load). A caller's own setting wins.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 
 rc=0
 .venv/bin/python -m pytest "$@" || rc=$?

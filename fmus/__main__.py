@@ -1,0 +1,67 @@
+"""Command line of the fmus package: ``python -m fmus <command> ...``.
+
+Commands
+--------
+build      build every FMU from the design artifacts (running missing design steps) -> DIR/*.fmu
+validate   run fmpy's validation on FMU files and print the problems
+
+Bad input or a failed step exits with status 2 and one line on stderr.
+"""
+import argparse
+import sys
+
+
+def cmd_build(args):
+    from fmus.build import build_fmus
+    manifest = build_fmus(args.output, args.artifacts, only=args.only, aircraft=args.aircraft,
+                          substeps=args.substeps)
+    for key, entry in manifest["fmus"].items():
+        print(f"{key:18s} {args.output}/{entry['file']}  sha256 {entry['sha256'][:16]}")
+    return 0
+
+
+def cmd_validate(args):
+    from fmus.build import validate
+    bad = 0
+    for path in args.fmus:
+        problems = validate(path)
+        print(f"{path}: {'valid' if not problems else f'{len(problems)} problem(s)'}")
+        for p in problems:
+            print(f"  {p}")
+        bad += bool(problems)
+    return 1 if bad else 0
+
+
+def build_parser():
+    from fmus.build import DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS
+    parser = argparse.ArgumentParser(prog="python -m fmus", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("build", help="build the FMUs from the design artifacts")
+    p.add_argument("-o", "--output", default=DEFAULT_OUTPUT_DIR, help=f"output folder (default {DEFAULT_OUTPUT_DIR})")
+    p.add_argument("--artifacts", default=DEFAULT_ARTIFACTS_DIR,
+                   help=f"design artifacts folder; missing ones are designed here (default {DEFAULT_ARTIFACTS_DIR})")
+    p.add_argument("--only", nargs="+", choices=[s.key for s in FMU_SPECS], help="build only these FMUs")
+    p.add_argument("--aircraft", default="faser", help="aircraft name (default faser)")
+    p.add_argument("--substeps", type=int, default=1, help="aircraft FMU default RK4 substeps (default 1)")
+    p.set_defaults(func=cmd_build)
+    p = sub.add_parser("validate", help="fmpy validation of FMU files")
+    p.add_argument("fmus", nargs="+")
+    p.set_defaults(func=cmd_validate)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "substeps", 1) < 1:
+        parser.exit(2, "python -m fmus build: substeps: must be an integer >= 1\n")
+    try:
+        return args.func(args)
+    except ValueError as err:
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        sys.stderr.write(f"python -m fmus {args.command}: {msg}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

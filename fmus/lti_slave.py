@@ -1,0 +1,75 @@
+"""Base of the FMU slaves that run an LTI controller artifact (see :mod:`fmus.lti`).
+
+Variables: one Real input per artifact input (same name and unit), one Real
+output per artifact output; ``output_i`` depends directly on ``input_j``
+where ``D[i, j] != 0``. Parameters: none (the artifact in the resources is
+the controller). The state starts at zero (the artifact's operating point).
+
+Timing: the output at a communication point is ``C x + D (u - u0) + y0``
+with the inputs set at that point; ``do_step(t, h)`` advances ``x`` by the
+exact zero-order-hold discretisation over ``h`` with the inputs held.
+A NaN or infinite input fails the step (fmi2Discard, fmi2Error message
+naming the input).
+"""
+import numpy as np
+
+from fmus.lti import LtiController
+from fmus.slave_base import UNITS, ProjectSlave, SlaveConfigurationError
+
+
+class LtiControllerSlave(ProjectSlave):
+    """An LTI controller from ``resources/artifacts/<artifact_file>``; subclasses set ``artifact_file``."""
+
+    artifact_file = None
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.controller = LtiController(self.load_json_resource("artifacts", self.artifact_file))
+        c = self.controller
+        self.x = np.zeros(c.n_states)
+        self.u = [float(v) for v in c.input_offsets]   # start: the operating point
+        self._y = None
+        for j, name in enumerate(c.inputs):
+            unit = _unit(c.input_units[j], f"input_units[{j}]")
+            self.add_real(name, "input", unit, f"controller input {name} (operating point {c.input_offsets[j]:.6g})",
+                          getter=self._u_getter(j), setter=self._u_setter(j), start=self.u[j])
+        for i, name in enumerate(c.outputs):
+            unit = _unit(c.output_units[i], f"output_units[{i}]")
+            feed = [c.inputs[j] for j in range(c.n_inputs) if c.D[i, j] != 0.0]
+            self.add_real(name, "output", unit, f"controller output {name} (operating point {c.output_offsets[i]:.6g})",
+                          getter=self._y_getter(i), feedthrough=feed, initial_dependencies=feed)
+
+    def _u_getter(self, j):
+        return lambda: self.u[j]
+
+    def _u_setter(self, j):
+        def set_value(v):
+            self.u[j] = v
+            self._y = None
+        return set_value
+
+    def _y_getter(self, i):
+        def get_value():
+            if self._y is None:
+                self._y = self.controller.output(self.x, self.u)
+            return float(self._y[i])
+        return get_value
+
+    def exit_initialization_mode(self):
+        self._y = None
+        self.check_project_code()
+
+    def do_step(self, current_time, step_size):
+        bad = self.first_nonfinite_input()
+        if bad is not None:
+            self.log_error(f"input {bad[0]}: {bad[1]!r} is not a finite number (at t = {current_time:.6g} s)")
+            return False
+        self.x = self.controller.step(self.x, self.u, step_size)
+        self._y = None
+        return True
+
+
+def _unit(unit, key):
+    if unit not in UNITS:
+        raise SlaveConfigurationError(f"{key}: unit {unit!r} is not one of {sorted(UNITS)}")
+    return unit

@@ -1,0 +1,4 @@
+"""fmpy co-simulation harness: scenario files, declared wiring, a fixed-step master, metrics and reports.
+
+``python -m harness run SCENARIO.toml -o DIR``; see :mod:`harness.run`.
+"""

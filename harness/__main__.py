@@ -1,0 +1,109 @@
+"""Command line of the harness: ``python -m harness run SCENARIO.toml -o DIR``.
+
+Commands
+--------
+run        co-simulate one scenario through the FMUs; writes DIR/timeseries.csv,
+           DIR/summary.json and plots; prints the metrics table
+check      read a scenario and check its wiring without running it
+hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
+           fmi-sim) and compare them with the harness
+
+Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
+impossible trim or wiring problem (nothing run); 1 when the run failed
+midway (the files hold what was logged, the line says why).
+"""
+import argparse
+import sys
+
+
+def cmd_run(args):
+    from harness.run import format_metrics_table, run_scenario
+    summary = run_scenario(args.scenario, args.output, fmu_dir=args.fmus, progress=not args.quiet)
+    print(format_metrics_table(summary))
+    print(f"wrote {', '.join(summary['files'])} in {args.output}")
+    return 0
+
+
+def cmd_check(args):
+    from fmpy import read_model_description
+    from harness.closed_loop import closed_loop_wiring
+    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.scenario import load_scenario
+    from harness.wiring import check_wiring
+    scenario = load_scenario(args.scenario)
+    _, _, initial, hold, _ = trim_scenario(scenario)
+    paths = locate_fmus(scenario, args.fmus, build_missing=False)
+    inst = {"hinf": "controller", "gain_scheduled": "controller"}
+    mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
+    fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
+    wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params)
+    plan = check_wiring(wiring, mds)
+    print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
+          f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")
+    return 0
+
+
+def cmd_hosts(args):
+    import shutil
+    from harness.other_hosts import compare_hosts
+    fmi_sim = args.fmi_sim or shutil.which("fmi-sim")
+    fmucontainer = args.fmucontainer or shutil.which("fmucontainer")
+    report = compare_hosts(args.fmus, args.output, args.stop_time, fmucontainer, fmi_sim)
+    print(f"comparison case: {args.stop_time:g} s, elevator and thrust loss of effectiveness; harness wall "
+          f"{report['harness']['wall_time_s']:.2f} s")
+    for host, r in report["hosts"].items():
+        if "error" in r:
+            print(f"{host:45s} FAILED: {r['error']}")
+            continue
+        worst = max(r["max_abs_diff"], key=r["max_abs_diff"].get)
+        print(f"{host:45s} wall {r['wall_time_s']:6.2f} s   max |host - harness| {r['max_abs_diff'][worst]:.3g} "
+              f"({worst})")
+    for name, path in (("fmi-sim", fmi_sim), ("fmucontainer", fmucontainer)):
+        if not path:
+            print(f"{name}: not found (skipped)")
+    print(f"wrote {args.output}/hosts.json")
+    return 0
+
+
+def build_parser():
+    from harness.run import DEFAULT_FMU_DIR
+    parser = argparse.ArgumentParser(prog="python -m harness", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR}; "
+                                                           "missing FMUs are built there)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("check", help="check a scenario and its wiring without running it")
+    p.add_argument("scenario")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.set_defaults(func=cmd_check)
+    p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("--stop-time", type=float, default=40.0, help="s (default 40)")
+    p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")
+    p.add_argument("--fmucontainer", default=None, help="fmu-manipulation-toolbox fmucontainer (default: on PATH)")
+    p.set_defaults(func=cmd_hosts)
+    return parser
+
+
+def main(argv=None):
+    from harness.run import RunFailed
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except RunFailed as err:
+        sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
+        return 1
+    except ValueError as err:       # ScenarioError, WiringError, FmuBuildError, ...
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        sys.stderr.write(f"python -m harness {args.command}: {msg}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""The project's standard co-simulation, declared as a :class:`harness.wiring.Wiring`.
+
+Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
+
+    faults      FaultInjectorFmu   scenario faults in its slots
+    aircraft    AircraftFmu        initial state = the scenario's trim
+    controller  HinfControllerFmu | GainScheduledControllerFmu   (absent for "open_loop")
+    fdi         FdiFilterBankFmu   (when its FMU exists)
+
+Connections:
+
+* ``faults.<ch>.<field>`` -> ``aircraft.fault.<ch>.<field>`` for the seven
+  channels and the fields effectiveness, stuck, bias, additive;
+* controller input ``X_ref`` <- the master's reference ``X_ref`` (trim value
+  of X plus the scenario's commands); every other controller input ``X`` <-
+  ``aircraft.X``; controller outputs -> the aircraft commands of the same
+  name;
+* FDI filter bank inputs <- the aircraft output or controller output of
+  the same name;
+* aircraft commands no FMU drives are held at their trim value (constants);
+* a controller with ``trim.*`` parameters (the gain-scheduled regulator)
+  gets the scenario's trim as its operating point.
+
+Logged columns: every aircraft output under its own name, the controller's
+references and outputs, ``fault.<ch>`` (the injector's ``<ch>.active``
+truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``.
+"""
+import math
+import os
+
+from harness.wiring import Connection, Port, Wiring
+from models.faults import CHANNELS, FAULT_KINDS
+
+FMU_FILES = {
+    "aircraft": "AircraftFmu.fmu",
+    "faults": "FaultInjectorFmu.fmu",
+    "hinf": "HinfControllerFmu.fmu",
+    "gain_scheduled": "GainScheduledControllerFmu.fmu",
+    "fdi": "FdiFilterBankFmu.fmu",
+}
+FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")
+NEVER = 1e9
+
+
+def fault_slot_parameters(faults):
+    """FaultInjectorFmu slot parameters {variable: value} for a list of FaultSpec (at most 4)."""
+    params = {}
+    for k, f in enumerate(faults, start=1):
+        params[f"fault{k}.channel"] = CHANNELS.index(f.channel) + 1
+        params[f"fault{k}.kind"] = FAULT_KINDS.index(f.kind) + 1
+        params[f"fault{k}.start"] = f.start
+        params[f"fault{k}.stop"] = f.stop if math.isfinite(f.stop) else NEVER
+        params[f"fault{k}.magnitude"] = 0.0 if f.magnitude is None else float(f.magnitude)
+    return params
+
+
+def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hold_commands, fdi_parameters=None):
+    """The Wiring of a scenario.
+
+    Parameters
+    ----------
+    scenario : harness.scenario.Scenario
+    fmu_dir : str, folder of the FMU files
+    model_descriptions : dict, instance -> fmpy ModelDescription (of the instances to use)
+    initial_state : dict, plant state name -> value (the trim)
+    hold_commands : dict, aircraft command name -> trim value
+    fdi_parameters : dict, FDI FMU parameter -> value (thresholds), optional
+
+    Returns
+    -------
+    Wiring
+    """
+    instances = ["faults", "aircraft"]
+    if scenario.controller != "open_loop":
+        instances.append("controller")
+    if "fdi" in model_descriptions:
+        instances.append("fdi")
+    fmus = {}
+    for inst in instances:
+        key = scenario.controller if inst == "controller" else inst
+        fmus[inst] = os.path.join(fmu_dir, FMU_FILES[key])
+    names = {inst: {v.name: v for v in md.modelVariables} for inst, md in model_descriptions.items()}
+
+    def outputs(inst):
+        return [n for n, v in names[inst].items() if v.causality == "output"]
+
+    def inputs(inst):
+        return [n for n, v in names[inst].items() if v.causality == "input"]
+
+    w = Wiring(fmus=fmus)
+    for ch in CHANNELS:
+        for f in FAULT_FIELDS:
+            w.connections.append(Connection(Port("faults", f"{ch}.{f}"), Port("aircraft", f"fault.{ch}.{f}")))
+    aircraft_out = outputs("aircraft")
+    driven = set()
+    if "controller" in fmus:
+        for name in inputs("controller"):
+            if name.endswith("_ref"):
+                w.sources[Port("controller", name)] = name
+            else:
+                w.connections.append(Connection(Port("aircraft", name), Port("controller", name)))
+        for name in outputs("controller"):
+            if name in names["aircraft"]:
+                w.connections.append(Connection(Port("controller", name), Port("aircraft", name)))
+                driven.add(name)
+    for name, value in hold_commands.items():
+        if name not in driven:
+            w.constants[Port("aircraft", name)] = value
+    if "fdi" in fmus:
+        controller_out = outputs("controller") if "controller" in fmus else []
+        for name in inputs("fdi"):
+            if name in controller_out:
+                w.connections.append(Connection(Port("controller", name), Port("fdi", name)))
+            elif name in aircraft_out:
+                w.connections.append(Connection(Port("aircraft", name), Port("fdi", name)))
+            elif name in hold_commands:
+                w.constants[Port("fdi", name)] = hold_commands[name]
+            # anything else stays unconnected: check_wiring names it
+        if "substeps" in names["fdi"]:
+            w.parameters[Port("fdi", "substeps")] = scenario.substeps     # the nominal actuators step like the plant
+        for p, v in (fdi_parameters or {}).items():
+            w.parameters[Port("fdi", p)] = v
+
+    if "controller" in fmus:        # an operating-point parameter set (the gain-scheduled regulator)
+        operating_point = {"trim.V": initial_state["V"], "trim.alpha": initial_state["alpha"],
+                           "trim.theta": initial_state["theta"], "trim.elevator": hold_commands["elevator_cmd"],
+                           "trim.thrust": hold_commands["thrust_cmd"]}
+        for name, value in operating_point.items():
+            if name in names["controller"] and names["controller"][name].causality == "parameter":
+                w.parameters[Port("controller", name)] = value
+    for name, value in initial_state.items():
+        w.parameters[Port("aircraft", f"x0.{name}")] = value
+    w.parameters[Port("aircraft", "substeps")] = scenario.substeps
+    for p, v in fault_slot_parameters(scenario.faults).items():
+        w.parameters[Port("faults", p)] = v
+
+    w.logs = [(n, Port("aircraft", n)) for n in aircraft_out]
+    if "controller" in fmus:
+        w.logs += [(n, Port("controller", n)) for n in inputs("controller") if n.endswith("_ref")]
+        w.logs += [(n, Port("controller", n)) for n in outputs("controller")]
+    w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in CHANNELS]
+    if "fdi" in fmus:
+        w.logs += [(n, Port("fdi", n)) for n in outputs("fdi")]
+    return w

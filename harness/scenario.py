@@ -1,0 +1,271 @@
+"""Scenario files (TOML): what to fly, which commands to give, which faults to inject.
+
+Format (SI units; every key is checked, an unknown one is an error)::
+
+    name = "elevator_loe"          # optional, default: the file name
+    description = "..."            # optional
+    aircraft = "faser"
+    stop_time = 120.0              # s, > 0
+    step_size = 0.01               # s, communication step, > 0, <= stop_time
+    controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "open_loop"
+    substeps = 1                   # optional: RK4 steps of the aircraft per communication step
+    [trim]
+    speed = 25.0                   # m/s
+    altitude = 100.0               # m
+    gamma = 0.0                    # rad, optional
+    [[command]]                    # zero or more; added to the trim value of the signal
+    signal = "gamma"               # "gamma" (rad) or "speed" (m/s)
+    shape = "square"               # "step": amplitude for start <= t < stop;
+                                   # "square": +amplitude / -amplitude alternating every period / 2
+    start = 25.0                   # s
+    stop = 100.0                   # s, > start
+    amplitude = 0.05               # rad or m/s
+    period = 20.0                  # s, square only (default 20)
+    [[fault]]                      # zero to four (the fault injector's slots)
+    channel = "elevator"           # one of models.faults.CHANNELS
+    kind = "loss_of_effectiveness" # or "stuck", "bias", "additive" (constant)
+    start = 40.0                   # s
+    stop = 70.0                    # s, > start (optional: never)
+    magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
+    [fdi]                          # optional
+    thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
+    grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
+
+:func:`load_scenario` returns a :class:`Scenario`; a bad file raises
+:class:`ScenarioError` with one line naming the key (``fault[1].magnitude:
+...``).
+"""
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+
+from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
+
+CONTROLLERS = ("hinf", "gain_scheduled", "open_loop")
+COMMAND_SIGNALS = ("gamma", "speed")
+COMMAND_SHAPES = ("step", "square")
+MAX_FAULTS = 4
+DEFAULT_SQUARE_PERIOD = 20.0
+DEFAULT_GRACE = 5.0
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be run; the message is one line naming the key."""
+
+
+@dataclass
+class TrimSpec:
+    speed: float
+    altitude: float
+    gamma: float = 0.0
+
+
+@dataclass
+class CommandSpec:
+    """A reference command added to the trim value of ``signal`` (rad for gamma, m/s for speed)."""
+    signal: str
+    shape: str
+    start: float
+    stop: float
+    amplitude: float
+    period: float = DEFAULT_SQUARE_PERIOD
+
+    def value(self, t):
+        """Offset from trim at time t (s)."""
+        if not self.start <= t < self.stop:
+            return 0.0
+        if self.shape == "step":
+            return self.amplitude
+        phase = ((t - self.start) % self.period) / self.period     # as design.fdi_closed_loop.Scenario
+        return self.amplitude if phase < 0.5 else -self.amplitude
+
+
+@dataclass
+class FaultSpec:
+    channel: str
+    kind: str
+    start: float
+    stop: float = math.inf
+    magnitude: object = None
+
+    def timed_fault(self):
+        return TimedFault(self.channel, self.kind, self.start, self.stop, self.magnitude)
+
+
+@dataclass
+class Scenario:
+    name: str
+    aircraft: str
+    stop_time: float
+    step_size: float
+    trim: TrimSpec
+    commands: list = field(default_factory=list)
+    faults: list = field(default_factory=list)
+    controller: str = "hinf"
+    substeps: int = 1
+    thresholds: dict = field(default_factory=dict)
+    grace: float = DEFAULT_GRACE
+    description: str = ""
+
+    @property
+    def n_steps(self):
+        """Number of communication steps: round(stop_time / step_size)."""
+        return int(round(self.stop_time / self.step_size))
+
+    def reference(self, signal, trim_value, t):
+        """Reference of ``signal`` at time t: trim value plus every command on it."""
+        return trim_value + sum(c.value(t) for c in self.commands if c.signal == signal)
+
+
+TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "substeps",
+            "trim", "command", "fault", "fdi"}
+TRIM_KEYS = {"speed", "altitude", "gamma"}
+COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
+FAULT_KEYS = {"channel", "kind", "start", "stop", "magnitude"}
+FDI_KEYS = {"thresholds", "grace"}
+
+
+def load_scenario(path):
+    """Read and check a scenario TOML file -> Scenario (ScenarioError naming the key)."""
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    default_name = os.path.splitext(os.path.basename(str(path)))[0]
+    return parse_scenario(raw, default_name)
+
+
+def _number(d, key, where, positive=False, default=None, minimum=None):
+    if key not in d:
+        if default is not None:
+            return default
+        raise ScenarioError(f"{where}{key}: missing")
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{where}{key}: must be a number, got {v!r}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ScenarioError(f"{where}{key}: must be finite, got {v!r}")
+    if positive and not v > 0.0:
+        raise ScenarioError(f"{where}{key}: must be positive, got {v!r}")
+    if minimum is not None and v < minimum:
+        raise ScenarioError(f"{where}{key}: must be >= {minimum:g}, got {v!r}")
+    return v
+
+
+def _choice(d, key, choices, where, default=None):
+    if key not in d:
+        if default is not None:
+            return default
+        raise ScenarioError(f"{where}{key}: missing")
+    v = d[key]
+    if v not in choices:
+        raise ScenarioError(f"{where}{key}: {v!r} is not one of {', '.join(choices)}")
+    return v
+
+
+def _unknown_keys(d, allowed, where):
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{where.rstrip('.') or 'scenario'}: must be a table")
+    extra = sorted(set(d) - allowed)
+    if extra:
+        raise ScenarioError(f"{where}{extra[0]}: unknown key; known: {', '.join(sorted(allowed))}")
+
+
+def _table_list(raw, key):
+    v = raw.get(key, [])
+    if not isinstance(v, list) or not all(isinstance(e, dict) for e in v):
+        raise ScenarioError(f"{key}: must be an array of tables ([[{key}]])")
+    return v
+
+
+def parse_scenario(raw, default_name="scenario"):
+    """Check a parsed TOML dict -> Scenario (see the module docstring for the keys)."""
+    _unknown_keys(raw, TOP_KEYS, "")
+    name = raw.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"name: must be a non-empty string, got {name!r}")
+    description = raw.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError("description: must be a string")
+    aircraft = raw.get("aircraft")
+    if not isinstance(aircraft, str) or not aircraft:
+        raise ScenarioError(f"aircraft: must be an aircraft name, got {aircraft!r}")
+    stop_time = _number(raw, "stop_time", "", positive=True)
+    step_size = _number(raw, "step_size", "", positive=True)
+    if step_size > stop_time:
+        raise ScenarioError(f"step_size: {step_size:g} s is longer than stop_time {stop_time:g} s")
+    n = stop_time / step_size
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise ScenarioError(f"step_size: stop_time {stop_time:g} s is not a whole number of steps of {step_size:g} s")
+    controller = _choice(raw, "controller", CONTROLLERS, "", default="hinf")
+    substeps = raw.get("substeps", 1)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise ScenarioError(f"substeps: must be an integer >= 1, got {substeps!r}")
+
+    if "trim" not in raw:
+        raise ScenarioError("trim: missing ([trim] with speed and altitude)")
+    t = raw["trim"]
+    _unknown_keys(t, TRIM_KEYS, "trim.")
+    trim = TrimSpec(_number(t, "speed", "trim.", positive=True), _number(t, "altitude", "trim."),
+                    _number(t, "gamma", "trim.", default=0.0))
+
+    commands = []
+    for i, c in enumerate(_table_list(raw, "command")):
+        where = f"command[{i}]."
+        _unknown_keys(c, COMMAND_KEYS, where)
+        signal = _choice(c, "signal", COMMAND_SIGNALS, where)
+        shape = _choice(c, "shape", COMMAND_SHAPES, where)
+        start = _number(c, "start", where, minimum=0.0)
+        stop = _number(c, "stop", where)
+        if not stop > start:
+            raise ScenarioError(f"{where}stop: {stop:g} s must be after start {start:g} s")
+        amplitude = _number(c, "amplitude", where)
+        if shape == "step" and "period" in c:
+            raise ScenarioError(f"{where}period: only a square command has a period")
+        period = _number(c, "period", where, positive=True, default=DEFAULT_SQUARE_PERIOD)
+        commands.append(CommandSpec(signal, shape, start, stop, amplitude, period))
+
+    faults = []
+    fault_tables = _table_list(raw, "fault")
+    if len(fault_tables) > MAX_FAULTS:
+        raise ScenarioError(f"fault: at most {MAX_FAULTS} faults (the fault injector's slots), got {len(fault_tables)}")
+    for i, f in enumerate(fault_tables):
+        where = f"fault[{i}]."
+        _unknown_keys(f, FAULT_KEYS, where)
+        channel = _choice(f, "channel", CHANNELS, where)
+        kind = _choice(f, "kind", FAULT_KINDS, where)
+        start = _number(f, "start", where, minimum=0.0)
+        stop = _number(f, "stop", where, default=math.inf)
+        if kind == "stuck":
+            if "magnitude" in f:
+                raise ScenarioError(f"{where}magnitude: a stuck actuator freezes where it is; give no magnitude")
+            magnitude = None
+        else:
+            magnitude = _number(f, "magnitude", where)
+        spec = FaultSpec(channel, kind, start, stop, magnitude)
+        try:
+            spec.timed_fault()
+        except FaultError as err:
+            field_name = str(err).split(":")[0].split(".")[-1]
+            raise ScenarioError(f"{where}{field_name if field_name in FAULT_KEYS else 'kind'}: "
+                                f"{str(err).split(': ', 1)[-1]}") from None
+        faults.append(spec)
+
+    fdi = raw.get("fdi", {})
+    _unknown_keys(fdi, FDI_KEYS, "fdi.")
+    thresholds = fdi.get("thresholds", {})
+    if not isinstance(thresholds, dict):
+        raise ScenarioError("fdi.thresholds: must be a table of residual = threshold")
+    checked = {}
+    for key in thresholds:
+        checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
+    grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
+
+    return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
+                    commands=commands, faults=faults, controller=controller, substeps=substeps,
+                    thresholds=checked, grace=grace, description=description)

@@ -32,6 +32,7 @@ set-up (bad parameters) log the message and raise (``fmi2Fatal``) through
 0.7.0 releases twice after an exception (:func:`pin_before_fatal`); without
 that the host process crashes later in the garbage collector.
 """
+import ctypes
 import hashlib
 import json
 import math
@@ -65,23 +66,27 @@ CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
 
 
 _KEPT_MODULE_GLOBALS = []
-_PINNED_AFTER_FATAL = []
+_COMPENSATED_FATALS = []     # instance names whose references were compensated, for tests
 
 
 def pin_before_fatal(slave):
-    """Hold one more reference to what pythonfmu 0.7.0 releases twice after an exception.
+    """Take one more reference to what pythonfmu 0.7.0 releases twice after an exception.
 
     When a slave method raises, the binary's ``handle_py_exception``
     (``PySlaveInstance.cpp``) calls ``cleanPyObject()``, which releases the
-    slave's class, the slave instance and its log queue, but does not reset
+    slave's class, the slave instance and its log queue but does not reset
     those pointers; ``fmi2FreeInstance`` later runs ``cleanPyObject()`` again
     and releases them a second time. The second release frees objects that
-    are still in use, and the process crashes later, typically in the
-    garbage collector. Call this right before any exception leaves a slave
-    method: the extra references balance the second release (the objects of a
-    failed instance are kept until the process ends).
+    are still in use and the process crashes later, typically in the
+    garbage collector. Call this right before an exception leaves a slave
+    method. The extra references are taken with ``Py_IncRef`` and not stored
+    anywhere (a stored pointer would dangle once the binary has released the
+    object twice): after both releases the counts are where a normal
+    instance's are after ``fmi2FreeInstance``, and the instance is freed then.
     """
-    _PINNED_AFTER_FATAL.extend((slave, type(slave), slave.log_queue))
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+    _COMPENSATED_FATALS.append(slave.instance_name)
 
 
 def keep_module_globals(namespace):

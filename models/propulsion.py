@@ -108,6 +108,11 @@ class Propulsion:
                             _horner(self._pm, self.throttle_min), _horner(self._pm, self.throttle_max),
                             1e-15, 1e-15)
         self.throttle_cut_in = float(cut_in)
+        # Full-throttle operating point of the last (V, rho) asked for: a plant
+        # asks for it at the start of each step and its outputs at the end,
+        # which is where the next step starts (one Brent solve instead of three).
+        self._full_key = None
+        self._full_value = None
         t = np.linspace(self.throttle_cut_in, self.throttle_max, 401)
         if not np.all(np.diff(np.polyval(data.motor_power_poly, t)) > 0.0):
             raise PropulsionError(
@@ -140,6 +145,8 @@ class Propulsion:
         if not (self.throttle_min <= throttle <= self.throttle_max):
             raise PropulsionError(
                 f"throttle: {throttle!r} is outside [{self.throttle_min}, {self.throttle_max}]")
+        if throttle == self.throttle_max:
+            return self._full_throttle(V, rho)[1]
         P = _horner(self._pm, throttle)
         if P <= 0.0:
             return 0.0
@@ -148,7 +155,8 @@ class Propulsion:
 
     def max_thrust(self, V, rho):
         """Thrust (N) at full throttle; falls with V and turns negative above about 55 m/s (sea level)."""
-        return self.thrust(self.throttle_max, V, rho)
+        _check_flight(V, rho)
+        return self._full_throttle(V, rho)[1]
 
     def min_thrust(self, V, rho):
         """Limit of the thrust (N, <= 0) as the motor power falls to zero with the motor on.
@@ -178,9 +186,8 @@ class Propulsion:
         _check_flight(V, rho)
         if not math.isfinite(T):
             raise PropulsionError(f"thrust: {T!r} N is not finite")
+        n_full, T_max = self._full_throttle(V, rho)
         P_full = _horner(self._pm, self.throttle_max)
-        n_full = self._speed_for_power(P_full, V, rho)
-        T_max = self._thrust_at_speed(n_full, V, rho)
         if T > T_max:
             raise PropulsionError(
                 f"thrust: {T:.6g} N exceeds max_thrust {T_max:.6g} N at V = {V:.6g} m/s, rho = {rho:.6g} kg/m^3")
@@ -203,10 +210,31 @@ class Propulsion:
         g_lo = _horner(self._pm, t_lo) - P
         if g_lo >= 0.0:
             return t_lo
+        if len(self._pm) == 3:
+            # Quadratic motor law a t^2 + b t + c = P: the root on the rising branch, in closed form.
+            a, b, c = self._pm
+            disc = b * b - 4.0 * a * (c - P)
+            if a != 0.0 and disc >= 0.0:
+                root = None
+                for cand in ((-b + math.sqrt(disc)) / (2.0 * a), (-b - math.sqrt(disc)) / (2.0 * a)):
+                    if t_lo <= cand <= self.throttle_max:
+                        root = cand
+                        break
+                if root is not None:
+                    return root
         return _brent(lambda t: _horner(self._pm, t) - P, t_lo, self.throttle_max,
                       g_lo, P_full - P, 1e-15, 1e-15)
 
     # ------------------------------------------------------------------ internals
+    def _full_throttle(self, V, rho):
+        """(propeller speed rev/s, thrust N) at full throttle, cached for the last (V, rho)."""
+        key = (V, rho)
+        if key != self._full_key:
+            n = self._speed_for_power(_horner(self._pm, self.throttle_max), V, rho)
+            self._full_value = (n, self._thrust_at_speed(n, V, rho))
+            self._full_key = key
+        return self._full_value
+
     def _thrust_at_speed(self, n, V, rho):
         if n <= 0.0:
             return 0.0

@@ -272,7 +272,7 @@ for i in range(6):
     del f
     gc.collect()
 import fmus.slave_base as sb
-print(len(sb._PINNED_AFTER_FATAL))
+print(len(sb._COMPENSATED_FATALS))
 """
 
 
@@ -281,8 +281,8 @@ def test_fatal_setup_then_free_does_not_corrupt_the_host(fmu_dir):
 
     Six fatal initialisations, each followed by fmi2FreeInstance and a full
     garbage collection, in a fresh process: it must exit normally (before the
-    fix the collector crashed the process) with the three references of each
-    failed instance pinned.
+    fix the collector crashed the process), with the references of each
+    failed instance compensated once.
     """
     import subprocess
     import sys
@@ -291,4 +291,4 @@ def test_fatal_setup_then_free_does_not_corrupt_the_host(fmu_dir):
     res = subprocess.run([sys.executable, "-c", _FATAL_THEN_FREE, _path(fmu_dir, "fault_injector"), here],
                          capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert res.stdout.strip().splitlines()[-1] == str(6 * 3)
+    assert res.stdout.strip().splitlines()[-1] == "6"

@@ -11,6 +11,8 @@ bash scripts/ensure_venv.sh
 
 export PYTHONPATH="$ROOT"
 export MPLBACKEND=Agg
+# The venv's console scripts (fmucontainer, used as a second FMI host by the tests).
+export PATH="$ROOT/.venv/bin:$PATH"
 # Small matrices everywhere: threaded BLAS only adds contention on 2 cores (10x slower
 # scipy.linalg calls were measured under load). A caller's own setting wins.
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"

@@ -69,13 +69,8 @@ class RigidBodyModel:
         V, alpha, beta, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
         rho = density(x[9])
         k = 0.5 / V
-        z = np.empty(N_REG, dtype=complex if _is_complex(x, u) else float)
-        z[0] = 1.0
-        z[1] = beta
-        z[2] = p * self.b * k
-        z[3] = q * self.cbar * k
-        z[4] = r * self.b * k
-        z[5:] = u[1:7]
+        z = np.array([1.0, beta, p * self.b * k, q * self.cbar * k, r * self.b * k,
+                      u[1], u[2], u[3], u[4], u[5], u[6]])
         C = self.aero.matrix(alpha) @ z
         return C, 0.5 * rho * V * V
 
@@ -92,10 +87,14 @@ class RigidBodyModel:
         """
         lib = cmath if _is_complex(x, u) else math
         sin, cos, tan = lib.sin, lib.cos, lib.tan
-        V, alpha, beta, p, q, r, phi, theta, psi = (x[i] for i in range(9))
+        # Plain Python numbers: scalar arithmetic on them is several times
+        # cheaper than on numpy scalars (this runs at every integration stage).
+        x = x.tolist() if hasattr(x, "tolist") else list(x)
+        u = u.tolist() if hasattr(u, "tolist") else list(u)
+        V, alpha, beta, p, q, r, phi, theta, psi = x[:9]
         T = u[0]
         C, qbar = self.forces_and_moments(x, u)
-        CX, CY, CZ, Cl, Cm, Cn = C
+        CX, CY, CZ, Cl, Cm, Cn = C.tolist()
         m = self.mass
         qS = qbar * self.S
         sa, ca = sin(alpha), cos(alpha)

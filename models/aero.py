@@ -134,8 +134,8 @@ def build_aero_model(data):
     # beta slopes (per rad) of CY, Cl, Cn.
     sel = (beta >= beta_lo) & (beta <= beta_hi)
     bsel = beta[sel] * deg
-    slope = lambda y: (y @ bsel) / (bsel @ bsel) if np.allclose(bsel.mean(), 0) else np.polyfit(bsel, y, 1)[0]
-    yb = np.array([[slope(data_bas[ia, sel, k]) for k in (1, 3, 5)] for ia in range(len(a_bas))])
+    # Least-squares line through the origin (CY, Cl, Cn vanish at beta = 0 by symmetry).
+    yb = np.einsum("b,abk->ak", bsel, data_bas[:, sel][:, :, [1, 3, 5]]) / (bsel @ bsel)
     add([("CY", "beta"), ("Cl", "beta"), ("Cn", "beta")], a_bas, yb)
 
     # Elevator: dCD, dCL, dCm at J_ref.

@@ -87,3 +87,15 @@ def test_complex_step_of_coefficients(aero):
     a, h = 4 * DEG, 1e-30
     cs = aero.matrix(a + h * 1j).imag / h
     assert np.allclose(cs, aero.matrix_derivative(a), rtol=1e-12, atol=1e-14)
+
+
+def test_beta_slope_is_least_squares_through_origin_over_five_degrees(aero, faser_data):
+    t = faser_data.tables["C6_bas"]
+    data = np.array(t["data"])
+    beta = np.array(t["beta"])
+    sel = np.abs(beta) <= 5.0
+    ia = t["alpha"].index(7.0)
+    b = beta[sel] * DEG
+    for k, row in ((1, "CY"), (3, "Cl"), (5, "Cn")):
+        expected = np.linalg.lstsq(b[:, None], data[ia, sel, k], rcond=None)[0][0]
+        assert K(aero, row, "beta", 7 * DEG) == pytest.approx(expected, rel=1e-12)

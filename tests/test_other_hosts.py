@@ -82,7 +82,7 @@ def test_fmu_manipulation_toolbox_container(harness_case, tmp_path):
         assert np.max(np.abs(r_c[1:] - (r_h[1:] + lag))) < 1e-10
 
 
-@pytest.mark.skipif(not _tool("FMI_SIM", "fmi-sim"), reason="fmi-sim (cargo install fmi-sim) not installed")
+@pytest.mark.skipif(not _tool("FMI_SIM", "fmi-sim"), reason="fmi-sim not installed (scripts/install_fmi_sim.sh)")
 def test_fmi_sim_runs_the_container_with_libpython_preloaded(harness_case, fmpy_container, tmp_path):
     """A non-Python host: the Rust simulator loads the container, which loads the pythonfmu FMUs;
     libpython is preloaded and PYTHONPATH names the site-packages holding numpy and scipy."""

@@ -66,6 +66,8 @@ class Propulsion:
         self.diameter = 2.0 * self.radius
         self._ct = tuple(float(c) for c in data.ct_poly)
         self._cp = tuple(float(c) for c in data.cp_poly)
+        self._dct = tuple(float(c) for c in np.polyder(data.ct_poly))
+        self._dcp = tuple(float(c) for c in np.polyder(data.cp_poly))
         self._pm = tuple(float(c) for c in data.motor_power_poly)
         self.throttle_min, self.throttle_max = (float(v) for v in data.throttle_range)
         D = self.diameter
@@ -113,6 +115,13 @@ class Propulsion:
         # which is where the next step starts (one Brent solve instead of three).
         self._full_key = None
         self._full_value = None
+        # Last propeller speeds found, as Newton starting points (a simulation
+        # asks for nearby operating points step after step). Newton's answer
+        # agrees with the bracketed Brent solution to rounding; it may differ
+        # from it in the last bits, and so depends on the previous call at
+        # that level (two instances given the same calls give the same bits).
+        self._n_power = None
+        self._n_thrust = None
         t = np.linspace(self.throttle_cut_in, self.throttle_max, 401)
         if not np.all(np.diff(np.polyval(data.motor_power_poly, t)) > 0.0):
             raise PropulsionError(
@@ -203,8 +212,12 @@ class Propulsion:
         if f_lo >= 0.0:
             n = n_lo
         else:
-            n = _brent(lambda s: self._thrust_at_speed(s, V, rho) - T, n_lo, n_full,
-                       f_lo, T_max - T, 1e-12, 1e-14)
+            n = _newton(lambda s: self._thrust_at_speed(s, V, rho) - T,
+                        lambda s: self._dthrust_dn(s, V, rho), self._n_thrust, n_lo, n_full)
+            if n is None:
+                n = _brent(lambda s: self._thrust_at_speed(s, V, rho) - T, n_lo, n_full,
+                           f_lo, T_max - T, 1e-12, 1e-14)
+            self._n_thrust = n
         P = self._power_at_speed(n, V, rho)
         t_lo = self.throttle_cut_in
         g_lo = _horner(self._pm, t_lo) - P
@@ -249,9 +262,24 @@ class Propulsion:
         """Root n of rho n^3 D^5 CP(V/(nD)) = P on the branch J < j_max, P > 0."""
         n_lo = V / (self.j_max * self.diameter)        # J = j_max: absorbed power 0
         n_hi = max(2.0 * n_lo, (P / (rho * self._D5 * self._cp_low)) ** (1.0 / 3.0))
-        f_hi = self._power_at_speed(n_hi, V, rho) - P
-        return _brent(lambda n: self._power_at_speed(n, V, rho) - P, n_lo, n_hi,
-                      -P, f_hi, 1e-12, 1e-14)
+        n = _newton(lambda s: self._power_at_speed(s, V, rho) - P,
+                    lambda s: self._dpower_dn(s, V, rho), self._n_power, n_lo, n_hi)
+        if n is None:
+            f_hi = self._power_at_speed(n_hi, V, rho) - P
+            n = _brent(lambda s: self._power_at_speed(s, V, rho) - P, n_lo, n_hi,
+                       -P, f_hi, 1e-12, 1e-14)
+        self._n_power = n
+        return n
+
+    def _dpower_dn(self, n, V, rho):
+        """d/dn of rho n^3 D^5 CP(J), J = V/(nD): rho D^5 n^2 (3 CP - J CP')."""
+        J = V / (n * self.diameter)
+        return rho * self._D5 * n * n * (3.0 * _horner(self._cp, J) - J * _horner(self._dcp, J))
+
+    def _dthrust_dn(self, n, V, rho):
+        """d/dn of rho n^2 D^4 CT(J): rho D^4 n (2 CT - J CT')."""
+        J = V / (n * self.diameter)
+        return rho * self._D4 * n * (2.0 * _horner(self._ct, J) - J * _horner(self._dct, J))
 
 
 def _check_flight(V, rho):
@@ -267,6 +295,30 @@ def _horner(coeffs, x):
     for c in coeffs:
         y = y * x + c
     return y
+
+
+def _newton(f, df, x0, lo, hi, rtol=1e-14, maxiter=6):
+    """Newton's method for a root of an increasing f in [lo, hi] from a warm start ``x0``.
+
+    Returns None (the caller falls back to Brent's method) without a start,
+    when an iterate leaves [lo, hi], or when it has not converged to
+    |dx| <= rtol |x| within ``maxiter`` steps. Quadratic convergence from a
+    nearby previous solution usually needs two or three steps.
+    """
+    if x0 is None or not (lo < x0 < hi):
+        return None
+    x = x0
+    for _ in range(maxiter):
+        d = df(x)
+        if not d > 0.0:
+            return None
+        step = f(x) / d
+        x -= step
+        if not (lo <= x <= hi):
+            return None
+        if abs(step) <= rtol * abs(x):
+            return x
+    return None
 
 
 def _brent(f, a, b, fa, fb, xtol, rtol, maxiter=100):

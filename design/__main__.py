@@ -165,7 +165,8 @@ def _add_grid(p):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.split("\n")[0])
+    from design.cli_types import OneLineErrorParser
+    parser = OneLineErrorParser(prog="python -m design", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("trim", help="trim one flight condition")
     _add_condition(p)

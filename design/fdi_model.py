@@ -852,11 +852,7 @@ def plot_pulse_comparison(result, outdir):
 
 def add_fdi_model_parser(subparsers):
     """Register ``python -m design fdi-model --aircraft faser -o MODEL.json``."""
-    def finite(text):
-        v = float(text)
-        if not math.isfinite(v):
-            raise ValueError
-        return v
+    from design.cli_types import finite_number as finite
     p = subparsers.add_parser(
         "fdi-model", help="affine LPV longitudinal model for FDI -> JSON (affine LPV model file)",
         description="Trim at --speed/--altitude, build the affine LPV longitudinal model for FDI "

@@ -672,11 +672,7 @@ def plot_steps(design, nonlinear, outdir):
 
 def add_hinf_parser(subparsers):
     """Register ``python -m design hinf --aircraft faser -o CONTROLLER.json``."""
-    def finite(text):
-        v = float(text)
-        if not math.isfinite(v):
-            raise ValueError
-        return v
+    from design.cli_types import finite_number as finite
     p = subparsers.add_parser(
         "hinf", help="LTI H-infinity gamma/speed tracking controller -> lti-controller JSON",
         description="Trim, linearise, synthesise an LTI H-infinity controller for decoupled tracking of "

@@ -32,21 +32,16 @@ class LtiControllerSlave(ProjectSlave):
         for j, name in enumerate(c.inputs):
             unit = _unit(c.input_units[j], f"input_units[{j}]")
             self.add_real(name, "input", unit, f"controller input {name} (operating point {c.input_offsets[j]:.6g})",
-                          getter=self._u_getter(j), setter=self._u_setter(j), start=self.u[j])
+                          getter=self.item_getter(self.u, j), setter=self.item_setter(self.u, j, self._drop_output),
+                          start=self.u[j])
         for i, name in enumerate(c.outputs):
             unit = _unit(c.output_units[i], f"output_units[{i}]")
             feed = [c.inputs[j] for j in range(c.n_inputs) if c.D[i, j] != 0.0]
             self.add_real(name, "output", unit, f"controller output {name} (operating point {c.output_offsets[i]:.6g})",
                           getter=self._y_getter(i), feedthrough=feed, initial_dependencies=feed)
 
-    def _u_getter(self, j):
-        return lambda: self.u[j]
-
-    def _u_setter(self, j):
-        def set_value(v):
-            self.u[j] = v
-            self._y = None
-        return set_value
+    def _drop_output(self):
+        self._y = None
 
     def _y_getter(self, i):
         def get_value():

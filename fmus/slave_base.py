@@ -202,6 +202,23 @@ class ProjectSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ fast get/set
     # pythonfmu's get_real/set_real check every variable's type on every call;
+    @staticmethod
+    def item_getter(store, key):
+        """Getter of ``store[key]`` for :meth:`add_real` and friends."""
+        return lambda: store[key]
+
+    @staticmethod
+    def item_setter(store, key, then=None):
+        """Setter of ``store[key]``; ``then()`` runs after each set (e.g. to drop cached outputs)."""
+        if then is None:
+            def set_value(v):
+                store[key] = v
+        else:
+            def set_value(v):
+                store[key] = v
+                then()
+        return set_value
+
     # the master asks for the same value references at every communication
     # point, so the accessors are resolved (and type-checked) once per list.
     def _accessors(self, vrs, cls, kind):

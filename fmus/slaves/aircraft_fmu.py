@@ -94,25 +94,25 @@ class AircraftFmu(Fmi2Slave):
                          getter=lambda: self.substeps, setter=self._set_substeps, start=self.substeps)
         for i, name in enumerate(STATE_NAMES):
             self.add_real(f"x0.{name}", "parameter", STATE_UNITS[i], "initial " + STATE_DESCRIPTIONS[name],
-                          getter=self._getter(self.x0, i), setter=self._x0_setter(i), start=self.x0[i])
+                          getter=self.item_getter(self.x0, i), setter=self._x0_setter(i), start=self.x0[i])
         for i, name in enumerate(COMMAND_NAMES):
             what = "thrust" if i == 0 else CHANNELS[i].replace("_", " ") + " position"
             self.add_real(name, "input", COMMAND_UNITS[i], f"{what} command",
-                          getter=self._getter(self.commands, i), setter=self._setter(self.commands, i),
+                          getter=self.item_getter(self.commands, i), setter=self.item_setter(self.commands, i),
                           start=self.commands[i])
         for k, ch in enumerate(CHANNELS):
             unit = CHANNEL_UNITS[k]
             self.add_real(f"fault.{ch}.effectiveness", "input", "1",
                           f"{ch} effectiveness in [0, 1] (1 healthy; loss of effectiveness k gives 1 - k)",
-                          getter=self._getter(self.fault_values["effectiveness"], k),
+                          getter=self.item_getter(self.fault_values["effectiveness"], k),
                           setter=self._fault_setter("effectiveness", k), start=1.0)
             self.add_boolean(f"fault.{ch}.stuck", "input", f"{ch} actuator stuck where it is (true = frozen)",
-                             getter=self._getter(self.stuck, k), setter=self._stuck_setter(k), start=False)
+                             getter=self.item_getter(self.stuck, k), setter=self._stuck_setter(k), start=False)
             self.add_real(f"fault.{ch}.bias", "input", unit, f"{ch} constant offset added after the actuator",
-                          getter=self._getter(self.fault_values["bias"], k),
+                          getter=self.item_getter(self.fault_values["bias"], k),
                           setter=self._fault_setter("bias", k), start=0.0)
             self.add_real(f"fault.{ch}.additive", "input", unit, f"{ch} additive fault signal (its current value)",
-                          getter=self._getter(self.fault_values["additive"], k),
+                          getter=self.item_getter(self.fault_values["additive"], k),
                           setter=self._fault_setter("additive", k), start=0.0)
         params = ["substeps"] + [f"x0.{n}" for n in STATE_NAMES]
         for name in OUTPUT_NAMES:
@@ -122,15 +122,6 @@ class AircraftFmu(Fmi2Slave):
                           initial_dependencies=params + feed)
 
     # ------------------------------------------------------------------ variable plumbing
-    @staticmethod
-    def _getter(store, i):
-        return lambda: store[i]
-
-    def _setter(self, store, i):
-        def set_value(v):
-            store[i] = v
-        return set_value
-
     def _x0_setter(self, i):
         def set_value(v):
             self.x0[i] = v

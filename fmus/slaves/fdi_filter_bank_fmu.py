@@ -172,8 +172,8 @@ class FdiFilterBankFmu(Fmi2Slave):
                          getter=lambda: self.use_commands, setter=self._set_use_commands, start=True)
         for k, f in enumerate(self.faults):
             self.add_real(f"threshold.{f}", "parameter", _unit(fault_units.get(f, "1")),
-                          f"alarm threshold on |residual.{f}|", getter=self._threshold_getter(k),
-                          setter=self._threshold_setter(k), start=self.thresholds[k])
+                          f"alarm threshold on |residual.{f}|", getter=self.item_getter(self.thresholds, k),
+                          setter=self.item_setter(self.thresholds, k), start=self.thresholds[k])
         model_name = {plant_signal(n, plant_outputs): n for n in self.u_model}
         for i, name in enumerate(self.input_names):
             unit = units.get(name, units.get(model_name.get(name, name), "1"))
@@ -182,8 +182,8 @@ class FdiFilterBankFmu(Fmi2Slave):
                     "command of the actuator" if name.endswith("_cmd") else "scheduling signal")
             if name.endswith("_cmd"):
                 unit = units.get(name[:-4], "1")
-            self.add_real(name, "input", _unit(unit), f"{role} {name}", getter=self._input_getter(i),
-                          setter=self._input_setter(i), start=self.inputs[i])
+            self.add_real(name, "input", _unit(unit), f"{role} {name}", getter=self.item_getter(self.inputs, i),
+                          setter=self.item_setter(self.inputs, i, self._drop_output), start=self.inputs[i])
         params = ["substeps"] + [f"threshold.{f}" for f in self.faults]
         all_inputs = list(self.input_names)
         for k, f in enumerate(self.faults):
@@ -220,22 +220,8 @@ class FdiFilterBankFmu(Fmi2Slave):
         self.use_commands = bool(v)
         self._out = None
 
-    def _threshold_getter(self, k):
-        return lambda: self.thresholds[k]
-
-    def _threshold_setter(self, k):
-        def set_value(v):
-            self.thresholds[k] = v
-        return set_value
-
-    def _input_getter(self, i):
-        return lambda: self.inputs[i]
-
-    def _input_setter(self, i):
-        def set_value(v):
-            self.inputs[i] = v
-            self._out = None
-        return set_value
+    def _drop_output(self):
+        self._out = None
 
     def _residual_getter(self, k):
         return lambda: float(self._outputs()[0][k])

@@ -62,10 +62,11 @@ class GainScheduledControllerFmu(Fmi2Slave):
         inputs = [n for n, _, _ in INPUTS]
         for name, unit, what in TRIM:
             self.add_real(f"trim.{name}", "parameter", unit, f"operating point: {name}",
-                          getter=self._trim_getter(name), setter=self._trim_setter(name), start=self.trim[name])
+                          getter=self.item_getter(self.trim, name),
+                          setter=self.item_setter(self.trim, name, self._drop_output), start=self.trim[name])
         for name, unit, what in INPUTS:
-            self.add_real(name, "input", unit, f"measured {what}", getter=self._u_getter(name),
-                          setter=self._u_setter(name), start=self.u[name])
+            self.add_real(name, "input", unit, f"measured {what}", getter=self.item_getter(self.u, name),
+                          setter=self.item_setter(self.u, name, self._drop_output), start=self.u[name])
         params = [f"trim.{n}" for n, _, _ in TRIM]
         for i, (name, unit, what) in enumerate(OUTPUTS):
             self.add_real(name, "output", unit, what, getter=self._y_getter(i), feedthrough=inputs,
@@ -74,23 +75,8 @@ class GainScheduledControllerFmu(Fmi2Slave):
                          "nearest point of the region are used", getter=lambda: self._outputs()[1],
                          feedthrough=["h", "V"], initial_dependencies=["h", "V"])
 
-    def _trim_getter(self, name):
-        return lambda: self.trim[name]
-
-    def _trim_setter(self, name):
-        def set_value(v):
-            self.trim[name] = v
-            self._y = None
-        return set_value
-
-    def _u_getter(self, name):
-        return lambda: self.u[name]
-
-    def _u_setter(self, name):
-        def set_value(v):
-            self.u[name] = v
-            self._y = None
-        return set_value
+    def _drop_output(self):
+        self._y = None
 
     def _y_getter(self, i):
         return lambda: float(self._outputs()[0][i])

@@ -19,7 +19,6 @@ and one line on stderr naming the problem.
 """
 import argparse
 import json
-import math
 import os
 import sys
 
@@ -35,14 +34,14 @@ def _model(args):
 
 
 def _finite(name):
+    """argparse type: a finite float, its error prefixed with ``name``."""
+    from design.cli_types import finite_number
+
     def parse(text):
         try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{name}: must be finite, got {text!r}")
-        return value
+            return finite_number(text)
+        except argparse.ArgumentTypeError as err:
+            raise argparse.ArgumentTypeError(f"{name}: {err}") from None
     return parse
 
 

@@ -267,6 +267,17 @@ class ProjectSlave(Fmi2Slave):
                 return name, v
         return None
 
+    def inputs_are_finite(self, current_time):
+        """False (after logging the input's name and value) when a Real input is NaN or infinite.
+
+        The common first check of every ``do_step``: ``if not self.inputs_are_finite(t): return False``.
+        """
+        bad = self.first_nonfinite_input()
+        if bad is None:
+            return True
+        self.log_error(f"input {bad[0]}: {bad[1]!r} is not a finite number (at t = {current_time:.6g} s)")
+        return False
+
     def log_error(self, message):
         """Log one line at fmi2Error status (the master shows it with the failed call)."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)

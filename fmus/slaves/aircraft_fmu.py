@@ -205,9 +205,7 @@ class AircraftFmu(Fmi2Slave):
         if self._failed:
             self.log_error("the FMU failed in an earlier step; reset or re-instantiate it")
             return False
-        bad = self.first_nonfinite_input()
-        if bad is not None:
-            self.log_error(f"input {bad[0]}: {bad[1]!r} is not a finite number (at t = {current_time:.6g} s)")
+        if not self.inputs_are_finite(current_time):
             return False
         try:
             faults = self._current_faults()

@@ -277,9 +277,7 @@ class FdiFilterBankFmu(Fmi2Slave):
         self.check_project_code()
 
     def do_step(self, current_time, step_size):
-        bad = self.first_nonfinite_input()
-        if bad is not None:
-            self.log_error(f"input {bad[0]}: {bad[1]!r} is not a finite number (at t = {current_time:.6g} s)")
+        if not self.inputs_are_finite(current_time):
             return False
         try:
             y, u, rho = self._signals()

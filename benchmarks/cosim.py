@@ -1,13 +1,16 @@
 """Co-simulation benchmark: real-time factor through the FMUs and against python-control's nlsys loop.
 
     PYTHONPATH=. .venv/bin/python benchmarks/cosim.py [--scenario harness/scenarios/default.toml]
-                                                      [--stop-time 120] [--fmus build/fmus]
+                                                      [--stop-time 120] [--fmus build/fmus] [--repeat 3]
 
 Prints, for the scenario (default: the library's default fault scenario at 100 Hz):
 
-* the harness run through the FMUs: wall time of the stepping loop,
-  real-time factor, and the cost per communication step of each FMU
-  instance (its doStep plus the get/set calls the master makes on it);
+* the harness run through the FMUs (best of ``--repeat`` runs): wall time
+  and processor time of the stepping loop, the real-time factors they give,
+  and the cost per communication step of each FMU instance (its doStep plus
+  the get/set calls the master makes on it, and the master's own work for
+  it); the processor-time figure is the one to compare across machines
+  that are busy with other work, the wall-clock one is what a user waits;
 * the same closed loop (aircraft, H-infinity controller, FDI filter bank,
   the scenario's faults and references, same 0.01 s step) built from
   python-control ``nlsys`` discrete-time blocks joined by
@@ -32,11 +35,17 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
 
-def harness_run(scenario, fmu_dir):
+def harness_run(scenario, fmu_dir, repeat=1):
+    """(summary of the fastest of ``repeat`` runs, its columns, its data)."""
     from harness.report import read_timeseries
     from harness.run import run_scenario
-    out = tempfile.mkdtemp(prefix="bench_cosim_")
-    summary = run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False)
+    best = None
+    for _ in range(repeat):
+        out = tempfile.mkdtemp(prefix="bench_cosim_")
+        summary = run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False)
+        if best is None or summary["wall_time_s"] < best[0]["wall_time_s"]:
+            best = (summary, out)
+    summary, out = best
     columns, data = read_timeseries(os.path.join(out, "timeseries.csv"))
     return summary, columns, data
 
@@ -151,6 +160,7 @@ def main(argv=None):
     p.add_argument("--scenario", default=os.path.join(REPO, "harness", "scenarios", "default.toml"))
     p.add_argument("--stop-time", type=float, default=None, help="s (default: the scenario's)")
     p.add_argument("--fmus", default=os.path.join(REPO, "build", "fmus"))
+    p.add_argument("--repeat", type=int, default=3, help="harness runs; the fastest is reported (default 3)")
     p.add_argument("--no-python-control", action="store_true")
     args = p.parse_args(argv)
     sc = load_scenario(args.scenario)
@@ -158,11 +168,15 @@ def main(argv=None):
         sc.stop_time = args.stop_time
     print(f"scenario {sc.name}: {sc.stop_time:g} s at {1 / sc.step_size:g} Hz ({sc.n_steps} communication steps), "
           f"controller {sc.controller}, {len(sc.faults)} fault(s)")
-    summary, columns, data = harness_run(sc, args.fmus)
+    summary, columns, data = harness_run(sc, args.fmus, max(1, args.repeat))
     total = sum(summary["step_cost_s"].values())
-    print(f"FMUs (fmpy master): wall {summary['wall_time_s']:.2f} s, real-time factor "
+    print(f"FMUs (fmpy master, best of {max(1, args.repeat)}): wall {summary['wall_time_s']:.2f} s, real-time factor "
           f"{summary['realtime_factor']:.1f}x, {1e6 * summary['wall_time_s'] / sc.n_steps:.0f} us per step "
           f"(set-up {summary['setup_time_s']:.2f} s)")
+    print(f"  processor time {summary['cpu_time_s']:.2f} s: {summary['cpu_realtime_factor']:.1f}x real time, "
+          f"{1e6 * summary['cpu_time_s'] / sc.n_steps:.0f} us per step")
+    print(f"  master outside the instances: "
+          f"{1e6 * (summary['wall_time_s'] / sc.n_steps - total):.1f} us/step")
     for inst, cost in sorted(summary["step_cost_s"].items(), key=lambda kv: -kv[1]):
         print(f"  {inst:11s} {1e6 * cost:7.1f} us/step  ({100 * cost / total:4.1f} %)")
     step, out = plant_cost(sc)

@@ -17,6 +17,7 @@ from design.linearize import jacobians
 from design.locus import PAPER_SPEED_RANGE, trim_locus
 from design.trim import trim
 from models.aircraft_data import load_aircraft
+from models.plant import AircraftPlant
 from models.rigid_body import RigidBodyModel
 
 
@@ -31,6 +32,21 @@ def main():
     x[[2, 3, 5, 6]] = [0.02, 0.1, -0.05, 0.1]     # off-trim, lateral motion active
     u = point.u.copy()
     t_deriv = best_of(lambda: model.derivatives(x, u), 20000)
+    # The plant as the aircraft FMU calls it: one step_rk4 (dt 0.01 s, 1 substep) and the outputs per
+    # communication step; fixed state, and along a trajectory (elevator step: the state keeps changing).
+    plant = AircraftPlant(model.data)
+    xp = np.concatenate((point.x, point.u[1:], point.u[:1]))
+    up = plant.hold_commands(xp)
+    t_step = best_of(lambda: plant.step_rk4(xp, up, None, 0.01, 1), 5000)
+    t_out = best_of(lambda: plant.output_values(xp), 5000)
+    t_outd = best_of(lambda: plant.outputs(xp), 5000)
+
+    def fmu_pattern(n=500):
+        xk, uk = xp, up + np.r_[0.0, 0.02, 0.0, 0.0, 0.0, 0.0, 0.0]
+        for _ in range(n):
+            xk = plant.step_rk4(xk, uk, None, 0.01, 1)
+            plant.output_values(xk)
+    t_pair = best_of(fmu_pattern, 1) / 500
     t_trim = best_of(lambda: trim(model, 25.0, 100.0), 20, repeat=3)
     t_jac = best_of(lambda: jacobians(model, point.x, point.u), 200, repeat=3)
     speeds = np.linspace(*PAPER_SPEED_RANGE, 30)
@@ -39,6 +55,9 @@ def main():
     points = trim_locus(model, speeds, altitudes, thrust_limit="none", progress=False)
     t_locus = time.perf_counter() - t0
     print(f"derivative evaluation (12 states): {t_deriv * 1e6:8.1f} us   (target <= 50 us)")
+    print(f"plant step_rk4 (dt 0.01 s, 1 substep): {t_step * 1e6:6.1f} us   (target <= 50 us)")
+    print(f"plant output_values / outputs (dict): {t_out * 1e6:6.1f} / {t_outd * 1e6:.1f} us   (target <= 12 us)")
+    print(f"plant step_rk4 + output_values along a trajectory: {t_pair * 1e6:6.1f} us per communication step")
     print(f"one trim (Brent + residual check): {t_trim * 1e3:8.2f} ms")
     print(f"one complex-step Jacobian (A, B):  {t_jac * 1e3:8.2f} ms")
     print(f"locus 30 speeds x 20 altitudes (0-3000 m) with linearisation and modes: "

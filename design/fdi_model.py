@@ -91,6 +91,7 @@ Fault signals: v = (delivered - commanded-actuator-state), i.e. for a loss of
 effectiveness k on a channel with actuator output u_a, v = -k u_a (rad for the
 elevator, N for thrust); see :mod:`models.faults`.
 """
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -187,6 +188,13 @@ class SchedulingFunction:
     -----
     gamma = theta - alpha (wings level, no sideslip); qbar = density(h) V^2 / 2
     with the ISA density of :mod:`models.atmosphere`.
+
+    A call evaluates only the six entries of the aerodynamic matrix K(alpha) it
+    needs (CX, CZ, Cm of the regressors ``one`` and ``elevator``): the same
+    cubic pieces as ``aero.matrix`` (:class:`models.piecewise_cubic.PiecewiseCubic`,
+    end cubics extrapolated), evaluated with the same floating-point operations
+    in plain Python, so the values are those of the full 66-entry evaluation
+    (:meth:`wind_coefficients` keeps that path) to the bit.
     """
 
     def __init__(self, aero, mass, S):
@@ -194,6 +202,13 @@ class SchedulingFunction:
         self.mass = float(mass)
         self.S = float(S)
         self._k = self.S / self.mass
+        spline = aero.spline
+        entries = [row * len(REGRESSORS) + col for col in (_ONE, _DE) for row in (_CX, _CZ, _CM)]
+        self._breakpoints = [float(b) for b in spline.breakpoints]
+        self._last_piece = len(self._breakpoints) - 2
+        # per interval: ((a, b, c, d) of CX_one, CZ_one, Cm_one, CX_de, CZ_de, Cm_de)
+        self._pieces = [tuple(tuple(float(v) for v in piece[:, e]) for e in entries)
+                        for piece in np.asarray(spline.coefficients, float)]
 
     @classmethod
     def from_block(cls, block):
@@ -211,11 +226,45 @@ class SchedulingFunction:
         return sched
 
     def wind_coefficients(self, alpha):
-        """(CXw_o, CZw_o, Cm_o, CXw_de, CZw_de, Cm_de) at alpha (rad)."""
+        """(CXw_o, CZw_o, Cm_o, CXw_de, CZw_de, Cm_de) at alpha (rad), from the full ``aero.matrix``."""
         K = self.aero.matrix(alpha)
         ca, sa = math.cos(alpha), math.sin(alpha)
         return (K[_CX, _ONE] * ca + K[_CZ, _ONE] * sa, K[_CZ, _ONE] * ca - K[_CX, _ONE] * sa, K[_CM, _ONE],
                 K[_CX, _DE] * ca + K[_CZ, _DE] * sa, K[_CZ, _DE] * ca - K[_CX, _DE] * sa, K[_CM, _DE])
+
+    def _body_coefficients(self, alpha):
+        """(CX_one, CZ_one, Cm_one, CX_de, CZ_de, Cm_de) at real alpha (rad): the six K entries, plain Python."""
+        bp = self._breakpoints
+        i = bisect.bisect_right(bp, alpha) - 1
+        i = 0 if i < 0 else (self._last_piece if i > self._last_piece else i)
+        h = alpha - bp[i]
+        return [((a * h + b) * h + c) * h + d for a, b, c, d in self._pieces[i]]
+
+    def values(self, V, alpha, theta, h):
+        """rho as a list of nine floats in the order of PARAMETERS (see :meth:`__call__`)."""
+        V, alpha, theta, h = float(V), float(alpha), float(theta), float(h)
+        if not (V > 0.0 and math.isfinite(alpha) and math.isfinite(theta) and math.isfinite(h)):
+            raise FDIModelError(f"scheduling: needs finite signals and V > 0, got V={V!r}, alpha={alpha!r}, "
+                                f"theta={theta!r}, h={h!r}")
+        kxo, kzo, cmo, kxd, kzd, cmd = self._body_coefficients(alpha)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        cxo, czo = kxo * ca + kzo * sa, kzo * ca - kxo * sa
+        cxd, czd = kxd * ca + kzd * sa, kzd * ca - kxd * sa
+        qbar = 0.5 * density(h) * V * V
+        gamma = theta - alpha
+        g, k = GRAVITY, self._k
+        sg = math.sin(gamma)
+        return [
+            k * qbar * cxo - g * sg,
+            qbar * cxd,
+            sa / V,
+            k * qbar / V * czo + g * math.cos(gamma) / V,
+            qbar / V * czd,
+            qbar / V,
+            qbar * cmo,
+            qbar * cmd,
+            V * sg,
+        ]
 
     def __call__(self, V, alpha, theta, h):
         """rho, ndarray (9,), in the order of PARAMETERS.
@@ -223,26 +272,15 @@ class SchedulingFunction:
         Parameters
         ----------
         V : float, m/s (> 0); alpha, theta : float, rad; h : float, m
+
+        Raises
+        ------
+        FDIModelError
+            A non-finite signal or V <= 0.
+        models.atmosphere.AtmosphereRangeError
+            h outside the ISA model's range.
         """
-        V, alpha, theta, h = float(V), float(alpha), float(theta), float(h)
-        if not (V > 0.0 and math.isfinite(alpha) and math.isfinite(theta) and math.isfinite(h)):
-            raise FDIModelError(f"scheduling: needs finite signals and V > 0, got V={V!r}, alpha={alpha!r}, "
-                                f"theta={theta!r}, h={h!r}")
-        cxo, czo, cmo, cxd, czd, cmd = self.wind_coefficients(alpha)
-        qbar = 0.5 * density(h) * V * V
-        gamma = theta - alpha
-        g, k = GRAVITY, self._k
-        return np.array([
-            k * qbar * cxo - g * math.sin(gamma),
-            qbar * cxd,
-            math.sin(alpha) / V,
-            k * qbar / V * czo + g * math.cos(gamma) / V,
-            qbar / V * czd,
-            qbar / V,
-            qbar * cmo,
-            qbar * cmd,
-            V * math.sin(gamma),
-        ])
+        return np.array(self.values(V, alpha, theta, h))
 
     def from_outputs(self, y):
         """rho from a dict of measured signals (plant output names V, alpha, theta, h)."""

@@ -14,7 +14,7 @@ naming the input).
 import numpy as np
 
 from fmus.lti import LtiController
-from fmus.slave_base import UNITS, ProjectSlave, SlaveConfigurationError
+from fmus.slave_base import UNITS, ProjectSlave, SlaveConfigurationError, VectorOutput
 
 
 class LtiControllerSlave(ProjectSlave):
@@ -28,37 +28,27 @@ class LtiControllerSlave(ProjectSlave):
         c = self.controller
         self.x = np.zeros(c.n_states)
         self.u = [float(v) for v in c.input_offsets]   # start: the operating point
-        self._y = None
+        self.outputs = VectorOutput(lambda: self.controller.output(self.x, self.u).tolist())
         for j, name in enumerate(c.inputs):
             unit = _unit(c.input_units[j], f"input_units[{j}]")
             self.add_real(name, "input", unit, f"controller input {name} (operating point {c.input_offsets[j]:.6g})",
-                          getter=self.item_getter(self.u, j), setter=self.item_setter(self.u, j, self._drop_output),
+                          getter=self.item_getter(self.u, j), setter=self.item_setter(self.u, j, self.outputs.invalidate),
                           start=self.u[j])
         for i, name in enumerate(c.outputs):
             unit = _unit(c.output_units[i], f"output_units[{i}]")
             feed = [c.inputs[j] for j in range(c.n_inputs) if c.D[i, j] != 0.0]
             self.add_real(name, "output", unit, f"controller output {name} (operating point {c.output_offsets[i]:.6g})",
-                          getter=self._y_getter(i), feedthrough=feed, initial_dependencies=feed)
-
-    def _drop_output(self):
-        self._y = None
-
-    def _y_getter(self, i):
-        def get_value():
-            if self._y is None:
-                self._y = self.controller.output(self.x, self.u)
-            return float(self._y[i])
-        return get_value
+                          getter=self.outputs.getter(i), feedthrough=feed, initial_dependencies=feed)
 
     def exit_initialization_mode(self):
-        self._y = None
+        self.outputs.invalidate()
         self.check_project_code()
 
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         self.x = self.controller.step(self.x, self.u, step_size)
-        self._y = None
+        self.outputs.invalidate()
         return True
 
 

@@ -39,6 +39,7 @@ import math
 import os
 import sys
 import uuid
+from operator import itemgetter
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave
@@ -111,6 +112,56 @@ class SlaveConfigurationError(ValueError):
     """A slave's resources or parameters are not usable; the message names the file or parameter."""
 
 
+class VectorOutput:
+    """Outputs computed together by one function, cached until :meth:`invalidate`.
+
+    ``compute()`` returns a list (Python floats or bools); ``getter(i)`` is the
+    getter of entry ``i`` for :meth:`ProjectSlave.add_real`. When every value
+    reference of a get call belongs to one VectorOutput, the slave answers it
+    with one ``compute`` (if needed) and one indexing pass instead of one
+    getter call per variable.
+    """
+
+    def __init__(self, compute):
+        self.compute = compute
+        self._values = None
+
+    def values(self):
+        """The cached list (computed on first use after an invalidate)."""
+        values = self._values
+        if values is None:
+            values = self._values = self.compute()
+        return values
+
+    def invalidate(self):
+        self._values = None
+
+    def getter(self, i):
+        return VectorItem(self, i)
+
+    def reader(self, indices, convert):
+        """Callable () -> [convert(values()[i]) for i in indices]."""
+        indices = list(indices)
+        if len(indices) == 1:
+            i = indices[0]
+            return lambda: [convert(self.values()[i])]
+        pick = itemgetter(*indices)
+        return lambda: list(map(convert, pick(self.values())))
+
+
+class VectorItem:
+    """Getter of one entry of a VectorOutput."""
+
+    __slots__ = ("vector", "index")
+
+    def __init__(self, vector, index):
+        self.vector = vector
+        self.index = index
+
+    def __call__(self):
+        return self.vector.values()[self.index]
+
+
 class ProjectSlave(Fmi2Slave):
     """pythonfmu slave with units, dependencies, input checks and a reproducible description.
 
@@ -129,6 +180,8 @@ class ProjectSlave(Fmi2Slave):
         self._feedthrough = {}      # output name -> tuple of input names (direct feedthrough)
         self._initial_deps = {}     # output name -> tuple of input/parameter names, or None (all)
         self._real_inputs = []      # (name, getter) of Real inputs, for the NaN check
+        self._input_order = {}      # value reference of a Real input -> declaration index
+        self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
         self.project_code_warnings = []
         self._accessor_cache = {}
 
@@ -161,6 +214,7 @@ class ProjectSlave(Fmi2Slave):
                             feedthrough, initial_dependencies)
         self._units[var.value_reference] = unit
         if causality == "input":
+            self._input_order[var.value_reference] = len(self._real_inputs)
             self._real_inputs.append((name, getter))
         return var
 
@@ -202,6 +256,7 @@ class ProjectSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ fast get/set
     # pythonfmu's get_real/set_real check every variable's type on every call;
+    # here the accessors of a list of value references are resolved once (see _accessors).
     @staticmethod
     def item_getter(store, key):
         """Getter of ``store[key]`` for :meth:`add_real` and friends."""
@@ -237,11 +292,26 @@ class ProjectSlave(Fmi2Slave):
             self._accessor_cache[key] = acc
         return acc
 
+    def _reader(self, vrs, cls, convert):
+        """Callable () -> list of the values of ``vrs`` (one VectorOutput read when they all come from one)."""
+        key = ("read", cls, tuple(vrs))
+        read = self._accessor_cache.get(key)
+        if read is None:
+            getters = self._accessors(vrs, cls, "get")
+            vectors = {id(g.vector): g.vector for g in getters if isinstance(g, VectorItem)}
+            if len(vectors) == 1 and all(isinstance(g, VectorItem) for g in getters):
+                read = next(iter(vectors.values())).reader([g.index for g in getters], convert)
+            else:
+                def read():
+                    return [convert(g()) for g in getters]
+            self._accessor_cache[key] = read
+        return read
+
     def get_real(self, vrs):
-        return [float(g()) for g in self._accessors(vrs, Real, "get")]
+        return self._reader(vrs, Real, float)()
 
     def get_boolean(self, vrs):
-        return [bool(g()) for g in self._accessors(vrs, Boolean, "get")]
+        return self._reader(vrs, Boolean, bool)()
 
     def get_integer(self, vrs):
         return [int(g()) for g in self._accessors(vrs, Integer, "get")]
@@ -249,6 +319,17 @@ class ProjectSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         for s, v in zip(self._accessors(vrs, Real, "set"), values):
             s(v)
+        # Track non-finite inputs here, once per set, rather than reading every input at every step.
+        if self._nonfinite or not all(map(math.isfinite, values)):
+            order = self._input_order
+            for vr, v in zip(vrs, values):
+                i = order.get(vr)
+                if i is None:
+                    continue
+                if math.isfinite(v):
+                    self._nonfinite.pop(i, None)
+                else:
+                    self._nonfinite[i] = (self._real_inputs[i][0], v)
 
     def set_boolean(self, vrs, values):
         for s, v in zip(self._accessors(vrs, Boolean, "set"), values):
@@ -260,12 +341,13 @@ class ProjectSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ checks
     def first_nonfinite_input(self):
-        """Name and value of the first Real input that is NaN or infinite, or None."""
-        for name, getter in self._real_inputs:
-            v = getter()
-            if not math.isfinite(v):
-                return name, v
-        return None
+        """Name and value of the first Real input (in declaration order) that is NaN or infinite, or None.
+
+        Kept up to date by :meth:`set_real` (every FMI set goes through it); start values are finite.
+        """
+        if not self._nonfinite:
+            return None
+        return self._nonfinite[min(self._nonfinite)]
 
     def inputs_are_finite(self, current_time):
         """False (after logging the input's name and value) when a Real input is NaN or infinite.

@@ -8,21 +8,34 @@ mode.
 
 At each communication point t_k:
 
-1. set the master-computed source inputs (reference commands) at t_k;
-2. for each instance in the plan's order (every instance after the
+1. for each instance in the plan's order (every instance after the
    instances feeding its direct-feedthrough inputs, see
-   :mod:`harness.wiring`): read its outputs at t_k (one ``fmi2GetReal`` /
-   ``fmi2GetBoolean`` call each) and set them on the connected inputs;
-3. log the row of t_k;
-4. if k < N, call ``fmi2DoStep(t_k, h)`` on every instance. The inputs
-   stay as set at t_k over the whole step (zero-order hold).
+   :mod:`harness.wiring`): set its inputs that changed since they were
+   last set - the master-computed sources (reference commands) of t_k and
+   the outputs of the instances before it - with one ``fmi2SetReal`` /
+   ``fmi2SetBoolean`` call each; read its outputs at t_k (one
+   ``fmi2GetReal`` / ``fmi2GetBoolean`` call each) and pass them on to
+   the inputs they drive;
+2. log the point (every output read at t_k);
+3. if k < N, for each instance: set its inputs that changed after it was
+   read (outputs of instances later in the order), then call
+   ``fmi2DoStep(t_k, h)``. The inputs stay as set at t_k over the whole
+   step (zero-order hold).
 
 So outputs are propagated in dependency (Gauss-Seidel) order *within* a
 communication point, which resolves direct feedthrough (a controller's D
 term, the aircraft's fault feedthrough) exactly at t_k, while the steps
 themselves are Jacobi: every FMU advances from t_k to t_k+1 on inputs of
 t_k, and no FMU sees another's output at t_k+1 before its own step. An
-algebraic loop is refused by the wiring check.
+algebraic loop is refused by the wiring check. An FMI input keeps its value
+until it is set again, so setting only the values that changed gives every
+FMU exactly the inputs a master setting all of them would.
+
+Cost: the stepping loop makes at most one set, one get (per type) and one
+``fmi2DoStep`` call per instance per point, through the FMU's C functions
+directly (fmpy's wrappers around them are used for the set-up only); the
+logged values are kept as the lists read and assembled into the time series
+at the end. :attr:`Result.step_cost` gives each instance's share.
 
 A failure (an FMU returning fmi2Discard/Error/Fatal, an exception) stops
 the run; everything logged up to the last complete point is kept, and
@@ -52,6 +65,9 @@ class Result:
     data : ndarray (n_rows, n_columns)
     failure : str or None, why the run stopped early
     wall_time : float, s, of the stepping loop (set-up excluded)
+    cpu_time : float, s, processor time of this process over the stepping loop
+        (the FMUs run in-process; unlike wall_time it does not grow when other
+        processes compete for the processor)
     setup_time : float, s
     step_cost : dict, instance -> mean wall time of its doStep + get/set calls per step, s
     messages : list of (instance, status, message) the FMUs logged
@@ -61,6 +77,7 @@ class Result:
     data: np.ndarray
     failure: object = None
     wall_time: float = 0.0
+    cpu_time: float = 0.0
     setup_time: float = 0.0
     step_cost: dict = field(default_factory=dict)
     messages: list = field(default_factory=list)
@@ -69,8 +86,21 @@ class Result:
         return self.data[:, self.columns.index(name)]
 
 
+FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class FmiCallError(RuntimeError):
+    """An FMI function of the stepping loop returned fmi2Discard, fmi2Error or fmi2Fatal."""
+
+    def __init__(self, call, status):
+        label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
+        super().__init__(f"{call} returned fmi2{label.capitalize()}")
+        self.call = call
+        self.status = status
+
+
 class _Instance:
-    """One FMU instance with its value-reference bookkeeping."""
+    """One FMU instance: fmpy's FMU2Slave for the set-up, its C functions for the stepping loop."""
 
     def __init__(self, name, path, md, unzip_dir, callbacks):
         from fmpy.fmi2 import FMU2Slave
@@ -80,10 +110,14 @@ class _Instance:
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        self.read_real, self.read_bool = [], []       # value references read at each point
+        self.component = self.fmu.component
+        self._do_step = self.fmu.dll.fmi2DoStep     # argument types declared by fmpy
+        self.real_inputs = self.bool_inputs = None  # _InputBlock, set by the master's plan
+        self.readers = []                           # _OutputBlock per type read at each point
         self.cost = 0.0
 
     def set_values(self, names, values):
+        """Set named variables of any type (set-up: parameters and constants)."""
         real = [(self.vars[n].valueReference, float(v)) for n, v in zip(names, values)
                 if self.vars[n].type == "Real"]
         boolean = [(self.vars[n].valueReference, bool(v)) for n, v in zip(names, values)
@@ -96,6 +130,101 @@ class _Instance:
             self.fmu.setBoolean([r for r, _ in boolean], [v for _, v in boolean])
         if integer:
             self.fmu.setInteger([r for r, _ in integer], [v for _, v in integer])
+
+    def flush_inputs(self):
+        """Set the inputs that changed since they were last set (at most one call per type)."""
+        if self.real_inputs is not None:
+            self.real_inputs.flush()
+        if self.bool_inputs is not None:
+            self.bool_inputs.flush()
+
+    def do_step(self, t, h):
+        status = self._do_step(self.component, t, h, 1)
+        if status > 1:
+            raise FmiCallError("fmi2DoStep", status)
+
+
+class _InputBlock:
+    """The inputs of one type of one instance that the stepping loop drives.
+
+    Writers put values into ``pending`` (entries in the order of ``names``);
+    :meth:`flush` sends the entries that differ from what was last sent in
+    one ``fmi2SetReal`` / ``fmi2SetBoolean`` call. Entries never written
+    (``None``) are not sent: the FMU keeps its start value.
+    """
+
+    def __init__(self, inst, names, kind):
+        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
+        self.names = list(names)
+        self.index = {n: j for j, n in enumerate(self.names)}
+        self.n = len(self.names)
+        self.vrs = [inst.vars[n].valueReference for n in self.names]
+        self.vr_type = fmi2ValueReference
+        self.value_type = fmi2Real if kind == "Real" else fmi2Boolean
+        self.all_vrs = (fmi2ValueReference * self.n)(*self.vrs)
+        self.all_values = (self.value_type * self.n)()
+        self.call_name = "fmi2SetReal" if kind == "Real" else "fmi2SetBoolean"
+        self.call = inst.fmu.dll.fmi2SetReal if kind == "Real" else inst.fmu.dll.fmi2SetBoolean
+        self.component = inst.component
+        self.pending = [None] * self.n
+        self.sent = [None] * self.n
+
+    def flush(self):
+        pending, sent = self.pending, self.sent
+        if pending == sent:
+            return
+        changed = [j for j in range(self.n) if pending[j] is not None and pending[j] != sent[j]]
+        if len(changed) == self.n:
+            self.all_values[:] = pending
+            status = self.call(self.component, self.all_vrs, self.n, self.all_values)
+        elif changed:
+            k = len(changed)
+            status = self.call(self.component, (self.vr_type * k)(*[self.vrs[j] for j in changed]), k,
+                               (self.value_type * k)(*[pending[j] for j in changed]))
+        else:
+            status = 0
+        if status > 1:
+            raise FmiCallError(self.call_name, status)
+        self.sent = list(pending)
+
+
+class _OutputBlock:
+    """Outputs of one type of one instance, read with one ``fmi2GetReal`` / ``fmi2GetBoolean`` call.
+
+    Every list :meth:`read` returns is also appended to ``log`` (the time
+    series is assembled from it after the run).
+    """
+
+    def __init__(self, inst, names, kind):
+        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
+        self.names = list(names)
+        self.index = {n: j for j, n in enumerate(self.names)}
+        self.n = len(self.names)
+        self.vr = (fmi2ValueReference * self.n)(*[inst.vars[n].valueReference for n in self.names])
+        self.values = ((fmi2Real if kind == "Real" else fmi2Boolean) * self.n)()
+        self.call_name = "fmi2GetReal" if kind == "Real" else "fmi2GetBoolean"
+        self.call = inst.fmu.dll.fmi2GetReal if kind == "Real" else inst.fmu.dll.fmi2GetBoolean
+        self.component = inst.component
+        self.pushes = []        # (destination _InputBlock, first, stop, getter of the source values)
+        self.log = []
+
+    def read_and_push(self):
+        status = self.call(self.component, self.vr, self.n, self.values)
+        if status > 1:
+            raise FmiCallError(self.call_name, status)
+        values = self.values[:]
+        self.log.append(values)
+        for block, first, stop, pick in self.pushes:
+            block.pending[first:stop] = pick(values)
+
+
+def _picker(indices):
+    """values -> tuple of values[i] for i in indices (operator.itemgetter, always a tuple)."""
+    from operator import itemgetter
+    if len(indices) == 1:
+        i = indices[0]
+        return lambda values: (values[i],)
+    return itemgetter(*indices)
 
 
 class Master:
@@ -129,11 +258,10 @@ class Master:
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy import calloc, free
-        label = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
         def logger(component, instance_name, status, category, message):
-            self.messages.append((instance_name.decode(errors="replace"), label[status] if 0 <= status < 6 else status,
-                                  message.decode(errors="replace")))
+            label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status
+            self.messages.append((instance_name.decode(errors="replace"), label, message.decode(errors="replace")))
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -164,15 +292,15 @@ class Master:
         """
         t_setup = time.perf_counter()
         cb = self._make_callbacks()
-        columns = [c for c, _ in self.wiring.logs]
-        data = np.full((self.n_steps + 1, len(columns)), np.nan)
         times = self.t0 + self.h * np.arange(self.n_steps + 1)
         rows = 0
         failure = None
         instances = {}
         stage = "instantiate"
         current = None
-        wall = 0.0
+        setup_time = wall = cpu = 0.0
+        t_loop = cpu_loop = None
+        t = self.t0
         try:
             for name in self.plan.order:
                 current = name
@@ -191,48 +319,51 @@ class Master:
                 for name, inst in instances.items():
                     current = name
                     call(inst.fmu)
-            plan = self._point_plan(instances)
-            setup_time = time.perf_counter() - t_setup
-            t_loop = time.perf_counter()
-            for k in range(self.n_steps + 1):
-                t = times[k]
+            stage = "plan"
+            source_inputs = self._build_blocks(instances)
+            order = [instances[name] for name in self.plan.order]
+            h, n_steps, sources = self.h, self.n_steps, self.sources
+            clock = time.perf_counter
+            setup_time = clock() - t_setup
+            cpu_loop = time.process_time()
+            t_loop = clock()
+            for k in range(n_steps + 1):
+                t = float(times[k])
                 stage = "communication point"
-                row = data[k]
-                src = self.sources(t)
-                for name in self.plan.order:
-                    current = name
-                    c0 = time.perf_counter()
-                    inst = instances[name]
-                    p = plan[name]
-                    if p["sources"]:
-                        inst.set_values(p["sources"], [src[s] for s in p["source_names"]])
-                    values = []
-                    for reader in p["readers"]:
-                        values.extend(reader.read())
-                    for push in p["pushes"]:
-                        push.write(values)
-                    for col, i in p["logs"]:
-                        row[col] = values[i]
-                    inst.cost += time.perf_counter() - c0
+                src = sources(t)
+                for block, j, source_name in source_inputs:
+                    block.pending[j] = src[source_name]
+                for inst in order:
+                    current = inst.name
+                    c0 = clock()
+                    inst.flush_inputs()
+                    for reader in inst.readers:
+                        reader.read_and_push()
+                    inst.cost += clock() - c0
                 rows = k + 1
-                if k == self.n_steps:
+                if k == n_steps:
                     break
                 stage = "fmi2DoStep"
-                for name in self.plan.order:
-                    current = name
-                    c0 = time.perf_counter()
-                    instances[name].fmu.doStep(currentCommunicationPoint=t, communicationStepSize=self.h)
-                    instances[name].cost += time.perf_counter() - c0
+                for inst in order:
+                    current = inst.name
+                    c0 = clock()
+                    inst.flush_inputs()
+                    inst.do_step(t, h)
+                    inst.cost += clock() - c0
                 if progress is not None:
                     progress.update()
-            wall = time.perf_counter() - t_loop
+            wall = clock() - t_loop
+            cpu = time.process_time() - cpu_loop
         except Exception as err:   # an FMU call failed: keep what was logged, say why
-            wall = time.perf_counter() - t_loop if "t_loop" in locals() else 0.0
-            setup_time = locals().get("setup_time", time.perf_counter() - t_setup)
-            t_fail = locals().get("t", self.t0)             # the communication point being worked on
+            wall = time.perf_counter() - t_loop if t_loop is not None else 0.0
+            cpu = time.process_time() - cpu_loop if cpu_loop is not None else 0.0
+            if t_loop is None:
+                setup_time = time.perf_counter() - t_setup
+            if isinstance(err, FmiCallError):
+                stage = err.call
             msg = self.last_message(current) if current else None
             detail = msg or f"{type(err).__name__}: {err}"
-            failure = f"{current}: {stage} at t = {t_fail:.6g} s failed: {detail}"
+            failure = f"{current}: {stage} at t = {t:.6g} s failed: {detail}"
         finally:
             for inst in instances.values():
                 try:
@@ -245,101 +376,79 @@ class Master:
                     pass
         steps = max(rows - 1, 1)
         cost = {name: inst.cost / steps for name, inst in instances.items()}
-        return Result(time=times[:rows], columns=columns, data=data[:rows], failure=failure, wall_time=wall,
-                      setup_time=setup_time, step_cost=cost, messages=list(self.messages))
+        columns, data = self._time_series(instances, rows)
+        return Result(time=times[:rows], columns=columns, data=data, failure=failure, wall_time=wall,
+                      cpu_time=cpu, setup_time=setup_time, step_cost=cost, messages=list(self.messages))
 
-    def _point_plan(self, instances):
-        """Per instance: sources to set, readers of its outputs, pushes to other instances, log columns."""
-        plan = {}
+    def _build_blocks(self, instances):
+        """Create every instance's input and output blocks and the pushes between them.
+
+        Returns
+        -------
+        list of (_InputBlock, index, source name): the inputs the master's sources drive
+        """
+        w = self.wiring
+        kinds = ("Real", "Boolean")
+        # inputs per destination and type: sources first, then connections grouped by source instance
         for name in self.plan.order:
             inst = instances[name]
-            srcs = [(p.variable, s) for p, s in self.wiring.sources.items() if p.instance == name]
-            read = []
-            for c in self.wiring.connections:
-                if c.src.instance == name:
-                    read.append(c.src.variable)
-            for column, port in self.wiring.logs:
-                if port.instance == name:
-                    read.append(port.variable)
+            for kind in kinds:
+                names = [p.variable for p in w.sources if p.instance == name and inst.vars[p.variable].type == kind]
+                for src in self.plan.order:
+                    names += [c.dst.variable for c in w.connections if c.dst.instance == name and c.src.instance == src
+                              and inst.vars[c.dst.variable].type == kind]
+                bad = [p.variable for p in w.sources if p.instance == name and inst.vars[p.variable].type not in kinds]
+                bad += [c.dst.variable for c in w.connections if c.dst.instance == name
+                        and inst.vars[c.dst.variable].type not in kinds]
+                if bad:
+                    raise ValueError(f"{name}.{bad[0]}: only Real and Boolean signals can be connected")
+                block = _InputBlock(inst, names, kind) if names else None
+                if kind == "Real":
+                    inst.real_inputs = block
+                else:
+                    inst.bool_inputs = block
+        # outputs read at each point: connected or logged
+        for name in self.plan.order:
+            inst = instances[name]
+            read = [c.src.variable for c in w.connections if c.src.instance == name]
+            read += [port.variable for _, port in w.logs if port.instance == name]
             read = list(dict.fromkeys(read))
-            real = [v for v in read if inst.vars[v].type == "Real"]
-            boolean = [v for v in read if inst.vars[v].type == "Boolean"]
-            other = [v for v in read if v not in real and v not in boolean]
+            other = [v for v in read if inst.vars[v].type not in kinds]
             if other:
                 raise ValueError(f"{name}.{other[0]}: only Real and Boolean signals can be connected or logged")
-            order = real + boolean                       # the order of the values list
-            index = {v: i for i, v in enumerate(order)}
-            readers = []
-            if real:
-                readers.append(_Access(inst, [inst.vars[v].valueReference for v in real], "Real"))
-            if boolean:
-                readers.append(_Access(inst, [inst.vars[v].valueReference for v in boolean], "Boolean"))
-            pushes = []
-            for dst in self.plan.order:
-                conns = [c for c in self.wiring.connections if c.src.instance == name and c.dst.instance == dst]
-                for kind in ("Real", "Boolean"):
-                    sel = [c for c in conns if instances[dst].vars[c.dst.variable].type == kind]
-                    if sel:
-                        pushes.append(_Push(instances[dst], [index[c.src.variable] for c in sel],
-                                            [instances[dst].vars[c.dst.variable].valueReference for c in sel],
-                                            kind))
-            logs = [(col, index[port.variable]) for col, (column, port) in enumerate(self.wiring.logs)
-                    if port.instance == name]
-            plan[name] = {"sources": [v for v, _ in srcs], "source_names": [s for _, s in srcs],
-                          "readers": readers, "pushes": pushes, "logs": logs}
-        return plan
+            inst.readers = []
+            for kind in kinds:
+                names = [v for v in read if inst.vars[v].type == kind]
+                if not names:
+                    continue
+                reader = _OutputBlock(inst, names, kind)
+                for dst in self.plan.order:
+                    block = instances[dst].real_inputs if kind == "Real" else instances[dst].bool_inputs
+                    conns = [c for c in w.connections if c.src.instance == name and c.dst.instance == dst
+                             and instances[dst].vars[c.dst.variable].type == kind]
+                    if conns:
+                        first = block.index[conns[0].dst.variable]
+                        reader.pushes.append((block, first, first + len(conns),
+                                              _picker([reader.index[c.src.variable] for c in conns])))
+                inst.readers.append(reader)
+        sources = []
+        for port, source_name in w.sources.items():
+            inst = instances[port.instance]
+            block = inst.real_inputs if inst.vars[port.variable].type == "Real" else inst.bool_inputs
+            sources.append((block, block.index[port.variable], source_name))
+        return sources
 
-
-class _Access:
-    """Reads a fixed list of value references with preallocated ctypes arrays (one FMI call)."""
-
-    def __init__(self, inst, vrs, kind):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
-        self.n = len(vrs)
-        self.vr = (fmi2ValueReference * self.n)(*vrs)
-        self.kind = kind
-        if kind == "Real":
-            self.values = (fmi2Real * self.n)()
-            self.call = inst.fmu.fmi2GetReal
-        else:
-            self.values = (fmi2Boolean * self.n)()
-            self.call = inst.fmu.fmi2GetBoolean
-        self.component = inst.fmu.component
-
-    def read(self):
-        self.call(self.component, self.vr, self.n, self.values)
-        return self.values[:]
-
-
-class _Push:
-    """Sets connected inputs from a values list; only the values that changed since the last push.
-
-    An FMI input keeps its value until it is set again, so skipping an
-    unchanged value gives the FMU exactly the same inputs.
-    """
-
-    def __init__(self, dst, src_index, dst_vrs, kind):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
-        self.src_index = src_index
-        self.dst_vrs = dst_vrs
-        self.last = [None] * len(src_index)
-        self.vr_type = fmi2ValueReference
-        self.value_type = fmi2Real if kind == "Real" else fmi2Boolean
-        self.call = dst.fmu.fmi2SetReal if kind == "Real" else dst.fmu.fmi2SetBoolean
-        self.component = dst.fmu.component
-
-    def write(self, values):
-        vrs, vals = [], []
-        last = self.last
-        for j, i in enumerate(self.src_index):
-            v = values[i]
-            if v != last[j] or v != v:          # changed, or NaN (always passed on)
-                last[j] = v
-                vrs.append(self.dst_vrs[j])
-                vals.append(v)
-        if vrs:
-            n = len(vrs)
-            self.call(self.component, (self.vr_type * n)(*vrs), n, (self.value_type * n)(*vals))
+    def _time_series(self, instances, rows):
+        """(columns, data (rows, n_columns)) of the logged signals from the outputs read at each point."""
+        columns = [c for c, _ in self.wiring.logs]
+        data = np.full((rows, len(columns)), np.nan)
+        for col, (_, port) in enumerate(self.wiring.logs):
+            inst = instances.get(port.instance)
+            for reader in (inst.readers if inst is not None else []):
+                if port.variable in reader.index and rows:
+                    j = reader.index[port.variable]
+                    data[:, col] = [values[j] for values in reader.log[:rows]]
+        return columns, data
 
 
 def port(text):

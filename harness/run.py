@@ -90,11 +90,13 @@ def reference_function(scenario, trim_outputs):
     base = {"speed_ref": trim_outputs["V"], "gamma_ref": trim_outputs["gamma"]}
     for name, value in trim_outputs.items():
         base.setdefault(f"{name}_ref", value)
-    signal_of = {"speed_ref": "speed", "gamma_ref": "gamma"}
+    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"))
 
     def sources(t):
-        return {name: scenario.reference(signal_of[name], value, t) if name in signal_of else value
-                for name, value in base.items()}
+        values = dict(base)
+        for name, signal in commanded:
+            values[name] = scenario.reference(signal, base[name], t)
+        return values
     return sources
 
 
@@ -199,6 +201,8 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         "step_size_s": scenario.step_size, "n_steps": scenario.n_steps, "stop_time_s": scenario.stop_time,
         "simulated_time_s": simulated, "wall_time_s": result.wall_time, "setup_time_s": result.setup_time,
         "realtime_factor": simulated / result.wall_time if result.wall_time > 0 else None,
+        "cpu_time_s": result.cpu_time,
+        "cpu_realtime_factor": simulated / result.cpu_time if result.cpu_time > 0 else None,
         "step_cost_s": result.step_cost, "fmus": {k: os.path.abspath(p) for k, p in paths.items()},
         "ordering": ("outputs propagated in dependency order at each communication point, "
                      "then every FMU steps t_k -> t_k+1 on inputs of t_k (Jacobi steps)"),

@@ -54,12 +54,14 @@ class ActuatorBank:
         self.position_limit = np.full(self.n, float(data.surface_limit))
         self.rate_limit = np.full(self.n, float(data.surface_rate_limit))
         self.bandwidth = np.full(self.n, float(data.actuator_bandwidth))
-        self._neg_position_limit = -self.position_limit
-        self._neg_rate_limit = -self.rate_limit
+        # (position limit, rate limit, bandwidth) per surface, as Python floats.
+        self._constants = tuple(zip(self.position_limit.tolist(), self.rate_limit.tolist(),
+                                    self.bandwidth.tolist()))
+        self._smallest_limit = float(self.position_limit.min())
 
     def saturate(self, command):
         """Commands clipped to the position limits, ndarray (6,), rad."""
-        return np.minimum(np.maximum(command, self._neg_position_limit), self.position_limit)
+        return np.array(self.saturated(self._values(command, "command")))
 
     def derivatives(self, state, command):
         """Surface rates delta_dot, ndarray (6,), rad/s.
@@ -69,12 +71,43 @@ class ActuatorBank:
         state : ndarray (6,), surface positions delta, rad
         command : ndarray (6,), surface commands, rad (any value; clipped to the limits)
         """
-        rate = self.bandwidth * (self.saturate(command) - state)
-        return np.minimum(np.maximum(rate, self._neg_rate_limit), self.rate_limit)
+        return np.array(self.rates(self._values(state, "state"), self._values(command, "command")))
+
+    def saturated(self, command):
+        """Plain-number form of :meth:`saturate`: list (6,) in, list (6,) out, rad."""
+        if -self._smallest_limit <= min(command) and max(command) <= self._smallest_limit:
+            return list(command)            # nothing to clip (the usual case for states)
+        out = []
+        for c, (lim, _, _) in zip(command, self._constants):
+            out.append(lim if c > lim else (-lim if c < -lim else c))
+        return out
+
+    def rates(self, state, command):
+        """Plain-number form of :meth:`derivatives`: lists (6,) in, list (6,) of rad/s out.
+
+        The one implementation of the actuator law (the plant's integrator
+        calls it at every stage; :meth:`derivatives` wraps it for arrays).
+        Clipping keeps NaN as NaN, as numpy's minimum/maximum do.
+        """
+        out = []
+        for d, c, (lim, rl, bw) in zip(state, command, self._constants):
+            c = lim if c > lim else (-lim if c < -lim else c)
+            rate = bw * (c - d)
+            out.append(rl if rate > rl else (-rl if rate < -rl else rate))
+        return out
 
     def clip_state(self, state):
         """Surface positions projected onto the position limits, ndarray (6,), rad."""
         return self.saturate(state)
+
+    def _values(self, v, what):
+        """Array argument (6,) or scalar (the same for every surface) as a list of 6 floats."""
+        arr = np.asarray(v, dtype=float)
+        if arr.ndim == 0:
+            return [float(arr)] * self.n
+        if arr.shape != (self.n,):
+            raise ActuatorError(f"{what}: shape {arr.shape} must be ({self.n},) ({', '.join(self.names)})")
+        return arr.tolist()
 
     def check_state(self, state, what="surface position"):
         """Raise ActuatorError naming the surface when a position is outside its limits."""
@@ -112,3 +145,4 @@ class Engine:
         if cmd < 0.0:
             cmd = 0.0
         return (cmd - thrust) * self._inv_tau
+

@@ -73,10 +73,41 @@ class AeroModel:
         self.spline = spline
         self.alpha_range = alpha_range
         self.samples = samples
+        # Per interval i, the spline coefficients as a (4 x 6, 11) matrix:
+        # _rows[i].dot(z) gives, power by power (h^3, h^2, h, 1), the
+        # coefficients of the six cubics C(alpha) = K(alpha) @ z.
+        c = spline.coefficients.reshape(-1, 4 * N_COEF, N_REG)
+        self._rows = [np.ascontiguousarray(ci) for ci in c]
 
     def matrix(self, alpha):
         """K(alpha), shape (6, 11); alpha in rad (real or complex)."""
         return self.spline(alpha).reshape(N_COEF, N_REG)
+
+    def coefficients(self, alpha, z):
+        """The six coefficients C = K(alpha) @ z, a list of Python numbers.
+
+        The same values as ``matrix(alpha) @ z`` (to rounding; the sum over z
+        is taken before the cubic in alpha is evaluated), at about half the cost.
+
+        Parameters
+        ----------
+        alpha : float or complex, rad (complex for complex-step differentiation)
+        z : sequence of 11 numbers (float or complex), the regressor of
+            :func:`regressor`
+
+        Returns
+        -------
+        list of 6, [CX, CY, CZ, Cl, Cm, Cn]
+        """
+        i, h = self.spline.locate(alpha)
+        v = self._rows[i].dot(np.array(z)).tolist()     # ndarray.dot: cheaper than @ on small operands
+        # Horner in h for CX, CY, CZ, Cl, Cm, Cn (written out: a third cheaper than a loop).
+        return [((v[0] * h + v[6]) * h + v[12]) * h + v[18],
+                ((v[1] * h + v[7]) * h + v[13]) * h + v[19],
+                ((v[2] * h + v[8]) * h + v[14]) * h + v[20],
+                ((v[3] * h + v[9]) * h + v[15]) * h + v[21],
+                ((v[4] * h + v[10]) * h + v[16]) * h + v[22],
+                ((v[5] * h + v[11]) * h + v[17]) * h + v[23]]
 
     def matrix_derivative(self, alpha):
         """dK/dalpha, shape (6, 11), per rad."""

@@ -18,7 +18,8 @@ P0 = 101325.0           # Pa, sea-level pressure
 LAPSE = -0.0065         # K/m, troposphere lapse rate
 H_TROPOPAUSE = 11000.0  # m, geopotential
 T_TROPOPAUSE = T0 + LAPSE * H_TROPOPAUSE
-P_TROPOPAUSE = P0 * (T_TROPOPAUSE / T0) ** (-G0 / (LAPSE * R_AIR))
+_TROPOSPHERE_EXPONENT = -G0 / (LAPSE * R_AIR)   # p / P0 = (T / T0) ** this below the tropopause
+P_TROPOPAUSE = P0 * (T_TROPOPAUSE / T0) ** _TROPOSPHERE_EXPONENT
 MAX_ALTITUDE = 20000.0  # m, geometric; the model's upper limit
 MIN_ALTITUDE = -1000.0  # m; the tropospheric formula holds below sea level too (the 1976 tables start at -5 km)
 
@@ -48,26 +49,33 @@ def isa(h):
     density : float, kg/m^3
     speed_of_sound : float, m/s
     """
-    h_real = h.real if isinstance(h, complex) else h
-    if not (MIN_ALTITUDE - 1e-9 <= h_real <= MAX_ALTITUDE + 1e-9) or h_real != h_real:
-        raise AtmosphereRangeError(
-            f"altitude: {h_real!r} m is outside the ISA model range -1000 to 20000 m")
-    H = geopotential_altitude(h)
-    H_real = H.real if isinstance(H, complex) else H
-    if H_real <= H_TROPOPAUSE:
-        T = T0 + LAPSE * H
-        p = P0 * (T / T0) ** (-G0 / (LAPSE * R_AIR))
-    else:
-        T = T_TROPOPAUSE + 0.0 * H
-        p = P_TROPOPAUSE * _exp(-G0 * (H - H_TROPOPAUSE) / (R_AIR * T_TROPOPAUSE))
+    T, p = _temperature_pressure(h)
     rho = p / (R_AIR * T)
     a = (GAMMA_AIR * R_AIR * T) ** 0.5
     return T, p, rho, a
 
 
 def density(h):
-    """Air density (kg/m^3) at geometric altitude ``h`` (m), 0-20 km."""
-    return isa(h)[2]
+    """Air density (kg/m^3) at geometric altitude ``h`` (m), 0-20 km (real or complex, as :func:`isa`)."""
+    T, p = _temperature_pressure(h)
+    return p / (R_AIR * T)
+
+
+def _temperature_pressure(h):
+    """(temperature K, pressure Pa) at geometric altitude ``h`` (m); AtmosphereRangeError outside the range."""
+    h_real = h.real if isinstance(h, complex) else h
+    if not (MIN_ALTITUDE - 1e-9 <= h_real <= MAX_ALTITUDE + 1e-9) or h_real != h_real:
+        raise AtmosphereRangeError(
+            f"altitude: {h_real!r} m is outside the ISA model range -1000 to 20000 m")
+    H = EARTH_RADIUS * h / (EARTH_RADIUS + h)          # geopotential_altitude(h), inline: called per RK stage
+    H_real = H.real if isinstance(H, complex) else H
+    if H_real <= H_TROPOPAUSE:
+        T = T0 + LAPSE * H
+        p = P0 * (T / T0) ** _TROPOSPHERE_EXPONENT
+    else:
+        T = T_TROPOPAUSE + 0.0 * H
+        p = P_TROPOPAUSE * _exp(-G0 * (H - H_TROPOPAUSE) / (R_AIR * T_TROPOPAUSE))
+    return T, p
 
 
 def _exp(x):

@@ -35,6 +35,7 @@ CHANNEL_UNITS = ("N", "rad", "rad", "rad", "rad", "rad", "rad")
 N_CHANNELS = len(CHANNELS)
 CHANNEL_INDEX = {name: i for i, name in enumerate(CHANNELS)}
 FAULT_KINDS = ("loss_of_effectiveness", "stuck", "bias", "additive")
+_ALL_ONES = [1.0] * N_CHANNELS
 
 
 class FaultError(ValueError):
@@ -102,6 +103,49 @@ class ChannelFaults:
         ndarray (7,), effectiveness * actuator_output + bias + additive
         """
         return self.effectiveness * actuator_output + self.bias + self.additive
+
+    def held(self):
+        """These faults as plain Python numbers, for an integrator that holds them over a step."""
+        return HeldFaults(self)
+
+
+class HeldFaults:
+    """A snapshot of a :class:`ChannelFaults` in plain Python numbers.
+
+    The plant takes one at the start of each integration call and applies it
+    at every stage: arithmetic on Python floats costs a fraction of the same
+    arithmetic on small numpy arrays. Later changes to the ChannelFaults
+    arrays do not reach a snapshot already taken.
+
+    Attributes
+    ----------
+    effectiveness, bias, additive : list of 7 float (see ChannelFaults)
+    stuck_channels : tuple of int, indices (in CHANNELS) of the stuck channels
+    is_identity : bool, True when :meth:`apply` gives its input back (effectiveness 1,
+        no bias and no additive signal on any channel; stuck channels may be
+        present: they act on the actuator state, not here)
+    """
+    __slots__ = ("effectiveness", "bias", "additive", "stuck_channels", "is_identity")
+
+    def __init__(self, faults):
+        self.effectiveness = faults.effectiveness.tolist()
+        self.bias = faults.bias.tolist()
+        self.additive = faults.additive.tolist()
+        stuck = faults.stuck.tolist()
+        self.stuck_channels = tuple(i for i, s in enumerate(stuck) if s) if any(stuck) else ()
+        self.is_identity = (self.effectiveness == _ALL_ONES and not any(self.bias) and not any(self.additive))
+
+    def apply(self, actuator_output):
+        """Output delivered to the airframe, a list of 7 (the formula of :meth:`ChannelFaults.apply`).
+
+        Parameters
+        ----------
+        actuator_output : list of 7 float, thrust state (N) and surface positions (rad)
+        """
+        if self.is_identity:
+            return list(actuator_output)
+        return [e * a + b + d for e, a, b, d in
+                zip(self.effectiveness, actuator_output, self.bias, self.additive)]
 
 
 @dataclass

@@ -59,7 +59,7 @@ class PiecewiseCubic:
     def _refined(self, union):
         out = np.empty((len(union) - 1, 4, self.coefficients.shape[2]))
         for i, left in enumerate(union[:-1]):
-            j = self._interval(left)
+            j = self.interval(left)
             a, b, c, d = self.coefficients[j]
             h = left - self.breakpoints[j]
             # p(x_j + h + t) expanded in powers of t.
@@ -69,24 +69,36 @@ class PiecewiseCubic:
             out[i, 3] = ((a * h + b) * h + c) * h + d
         return out
 
-    def _interval(self, x):
-        i = bisect.bisect_right(self._bp_list, x) - 1
-        return 0 if i < 0 else (self._last if i > self._last else i)
+    def interval(self, x):
+        """Index i of the interval [x_i, x_(i+1)) holding real scalar ``x``.
+
+        Below the first breakpoint 0, from the last one on n - 2 (the end
+        cubics are extrapolated).
+        """
+        return self.locate(x)[0]
+
+    def locate(self, x):
+        """(i, x - x_i): interval index (see :meth:`interval`) and offset into it of scalar ``x``.
+
+        ``x`` may be complex: the interval is chosen by the real part and the
+        offset keeps the imaginary part (complex-step differentiation).
+        """
+        i = bisect.bisect_right(self._bp_list, x.real if isinstance(x, complex) else x) - 1
+        i = 0 if i < 0 else (self._last if i > self._last else i)
+        return i, x - self._bp_list[i]
 
     def __call__(self, x):
         """Values of all outputs at scalar ``x`` (real or complex); shape (m,).
 
         Outside the breakpoints the end cubics are extrapolated.
         """
-        xr = x.real if isinstance(x, complex) else x
-        i = self._interval(xr)
+        i, h = self.locate(x)
         c = self.coefficients[i]
-        h = x - self._bp_list[i]
         return ((c[0] * h + c[1]) * h + c[2]) * h + c[3]
 
     def derivative(self, x):
         """d/dx of all outputs at real scalar ``x``; shape (m,)."""
-        i = self._interval(x)
+        i = self.interval(x)
         c = self._dcoefficients[i]
         h = x - self._bp_list[i]
         return (c[0] * h + c[1]) * h + c[2]

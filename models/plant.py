@@ -20,6 +20,15 @@ available at full throttle, max_thrust, is held constant over one call of
 :meth:`AircraftPlant.step_rk4` (computed once from the airspeed and altitude
 at the start of the call, floored at zero); so are the commands and the
 faults (a zero-order hold, as a co-simulation master gives them).
+
+Cost: one :meth:`AircraftPlant.step_rk4` runs four stage evaluations, and
+the aircraft FMU runs one per communication step. The integrator therefore
+works on plain Python lists of floats (inputs checked once per call, the
+faults converted once per call to a :class:`~models.faults.HeldFaults`):
+scalar arithmetic on Python floats costs a fraction of the same arithmetic on
+numpy scalars or 19-element arrays. The equations themselves have one
+implementation each (:meth:`RigidBodyModel.rates`, :meth:`ActuatorBank.rates`,
+:meth:`Engine.derivative`), shared with the array interfaces.
 """
 import math
 
@@ -27,7 +36,7 @@ import numpy as np
 
 from .actuators import ActuatorBank, Engine
 from .atmosphere import G0, density
-from .faults import CHANNELS, ChannelFaults
+from .faults import CHANNELS, ChannelFaults, HeldFaults
 from .propulsion import Propulsion
 from .rigid_body import STATE_NAMES as RIGID_STATE_NAMES, RigidBodyModel
 
@@ -47,7 +56,7 @@ CIDX = {name: i for i, name in enumerate(COMMAND_NAMES)}
 _N_RIGID = len(RIGID_STATE_NAMES)
 _SURF = slice(_N_RIGID, _N_RIGID + 6)
 _T = _N_RIGID + 6
-_HEALTHY = ChannelFaults.healthy()
+_HEALTHY = ChannelFaults.healthy().held()
 
 
 class PlantInputError(ValueError):
@@ -129,8 +138,8 @@ class AircraftPlant:
 
     def hold_commands(self, x):
         """Commands (7,) that hold the actuators where state ``x`` has them (thrust, surfaces)."""
-        x = self._checked(x, N_STATES, "state", STATE_NAMES)
-        return np.concatenate(((x[_T],), x[_SURF]))
+        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        return np.array([x[_T]] + x[_SURF])
 
     def max_thrust(self, x):
         """Thrust available at full throttle (N, floored at 0) at the airspeed and altitude of ``x``."""
@@ -144,7 +153,7 @@ class AircraftPlant:
         ----------
         x : array_like (19,), state (see module docstring)
         commands : array_like (7,), thrust command (N) and six surface commands (rad)
-        faults : ChannelFaults, optional (None: healthy)
+        faults : ChannelFaults or HeldFaults, optional (None: healthy)
         max_thrust : float, optional
             N, the upper limit of the engine's thrust saturation. None:
             computed from x (what :meth:`step_rk4` holds over a step).
@@ -155,14 +164,14 @@ class AircraftPlant:
             NaN/inf or wrong shape in x, commands or max_thrust, or V <= 0
             (the message names the entry, e.g. ``commands[elevator_cmd]``).
         """
-        x = self._checked(x, N_STATES, "state", STATE_NAMES)
-        u = self._checked(commands, N_COMMANDS, "commands", COMMAND_NAMES)
-        faults = self._checked_faults(faults)
+        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        u = self._checked_values(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        held = self._held_faults(faults)
         if max_thrust is None:
             max_thrust = self.max_thrust(x)
         elif not (math.isfinite(max_thrust) and max_thrust >= 0.0):
             raise PlantInputError(f"max_thrust: must be finite and >= 0, got {max_thrust!r} N")
-        return self._f(x, u, faults, float(max_thrust))
+        return np.array(self._f(x, u[0], u[1:], held, float(max_thrust)))
 
     def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1):
         """Advance the state by ``dt`` with ``substeps`` classical RK4 steps.
@@ -176,7 +185,9 @@ class AircraftPlant:
         ----------
         x : array_like (19,)
         commands : array_like (7,)
-        faults : ChannelFaults, optional
+        faults : ChannelFaults or HeldFaults, optional (None: healthy). A
+            caller that steps many times with the same faults may pass
+            ``faults.held()`` once instead (saves converting it per call).
         dt : float, s, > 0
         substeps : int, >= 1
 
@@ -189,43 +200,43 @@ class AircraftPlant:
         PlantInputError
             Bad input (named), or the state turned non-finite during the step.
         """
-        x = self._checked(x, N_STATES, "state", STATE_NAMES)
-        u = self._checked(commands, N_COMMANDS, "commands", COMMAND_NAMES)
-        faults = self._checked_faults(faults)
+        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        u = self._checked_values(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        held = self._held_faults(faults)
         if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0.0):
             raise PlantInputError(f"dt: must be a finite positive number, got {dt!r} s")
         if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
             raise PlantInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
-        T_max = self.max_thrust(x)
+        T_max = max(0.0, self.propulsion.max_thrust(x[0], density(x[9])))      # as max_thrust(x)
         h = float(dt) / int(substeps)
+        # Plain-float arithmetic, in the order numpy took it: x + (h / 2) k1, ...,
+        # x + (h / 6) (((k1 + 2 k2) + 2 k3) + k4).
+        h2, h6 = 0.5 * h, h / 6.0
         f = self._f
-        saturate = self.actuators.saturate
-        x = x.copy()
+        saturated = self.actuators.saturated
+        T_cmd, u_surf = u[0], u[1:]
         for _ in range(int(substeps)):
-            k1 = f(x, u, faults, T_max)
-            k2 = f(x + 0.5 * h * k1, u, faults, T_max)
-            k3 = f(x + 0.5 * h * k2, u, faults, T_max)
-            k4 = f(x + h * k3, u, faults, T_max)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            x[_SURF] = saturate(x[_SURF])
-        if not np.all(np.isfinite(x)):
-            i = int(np.flatnonzero(~np.isfinite(x))[0])
-            raise PlantInputError(f"state[{STATE_NAMES[i]}]: became {x[i]!r} during the step")
-        return x
+            k1 = f(x, T_cmd, u_surf, held, T_max)
+            k2 = f([a + h2 * b for a, b in zip(x, k1)], T_cmd, u_surf, held, T_max)
+            k3 = f([a + h2 * b for a, b in zip(x, k2)], T_cmd, u_surf, held, T_max)
+            k4 = f([a + h * b for a, b in zip(x, k3)], T_cmd, u_surf, held, T_max)
+            x = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+            x[_SURF] = saturated(x[_SURF])
+        if not math.isfinite(sum(x)):      # a sum of finite numbers is finite unless it overflows
+            for i, v in enumerate(x):
+                if not math.isfinite(v):
+                    raise PlantInputError(f"state[{STATE_NAMES[i]}]: became {v!r} during the step")
+        return np.array(x)
 
-    def _f(self, x, u, faults, T_max):
-        act = np.empty(7)
-        act[0] = x[_T]
-        act[1:] = x[_SURF]
-        u_air = faults.apply(act)
-        dx = np.empty(N_STATES)
-        dx[:_N_RIGID] = self.rigid_body.derivatives(x[:_N_RIGID], u_air)
-        dx[_SURF] = self.actuators.derivatives(x[_SURF], u[1:])
-        dx[_T] = self.engine.derivative(x[_T], u[0], T_max)
-        stuck = faults.stuck
-        if stuck.any():
-            dx[_T] = 0.0 if stuck[0] else dx[_T]
-            dx[_SURF][stuck[1:]] = 0.0
+    def _f(self, x, T_cmd, u_surf, held, T_max):
+        """dx/dt, list (19,), from x (list 19), the thrust command (N), the surface commands
+        (list 6, rad), a HeldFaults and the max thrust (N)."""
+        act = [x[_T]] + x[_SURF]
+        dx = self.rigid_body.rates(x, act if held.is_identity else held.apply(act))
+        dx += self.actuators.rates(x[_SURF], u_surf)
+        dx.append(self.engine.derivative(x[_T], T_cmd, T_max))
+        for ch in held.stuck_channels:          # a stuck actuator holds its state
+            dx[_T if ch == 0 else _N_RIGID + ch - 1] = 0.0
         return dx
 
     # ------------------------------------------------------------------ outputs
@@ -245,57 +256,60 @@ class AircraftPlant:
         nz : load factor along the body -z axis, -qbar S CZ / (m g)
             (1 in level flight; thrust is along body x and does not enter)
         """
-        x = self._checked(x, N_STATES, "state", STATE_NAMES)
-        faults = self._checked_faults(faults)
-        act = np.empty(7)
-        act[0] = x[_T]
-        act[1:] = x[_SURF]
-        u_air = faults.apply(act)
-        V, alpha, beta, phi, theta = x[0], x[1], x[2], x[6], x[7]
+        return dict(zip(OUTPUT_NAMES, self.output_values(x, faults)))
+
+    def output_values(self, x, faults=None):
+        """The values of :meth:`outputs` as a list of floats in OUTPUT_NAMES order.
+
+        Parameters
+        ----------
+        x : array_like (19,), state
+        faults : ChannelFaults or HeldFaults, optional (None: healthy)
+
+        Returns
+        -------
+        list of len(OUTPUT_NAMES) float
+        """
+        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        u_air = self._held_faults(faults).apply([x[_T]] + x[_SURF])
+        V, alpha, beta, phi, theta, h = x[0], x[1], x[2], x[6], x[7], x[9]
         ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
         sp, cp, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
         hdot = V * (ca * cb * st - sb * sp * ct - sa * cb * cp * ct)
         gamma = math.asin(max(-1.0, min(1.0, hdot / V)))
-        rho = density(float(x[9]))
-        prop = self.propulsion
-        T_max = prop.max_thrust(float(V), rho)
-        T_min = prop.min_thrust(float(V), rho)
-        T = min(max(float(x[_T]), T_min), T_max)
-        throttle = prop.throttle_for_thrust(T, float(V), rho)
-        C, qbar = self.rigid_body.forces_and_moments(x[:_N_RIGID], u_air)
-        nz = -qbar * self.rigid_body.S * C[2] / (self.rigid_body.mass * G0)
-        out = {name: float(x[i]) for i, name in enumerate(RIGID_STATE_NAMES)}
-        out["gamma"] = gamma
-        for k, s in enumerate(SURFACES):
-            out["delta_" + s] = float(x[_N_RIGID + k])
-        for k, s in enumerate(SURFACES):
-            out[s + "_eff"] = float(u_air[1 + k])
-        out["thrust"] = float(x[_T])
-        out["thrust_eff"] = float(u_air[0])
-        out["throttle"] = float(throttle)
-        out["nz"] = float(nz)
-        return out
+        rho = density(h)
+        throttle = self.propulsion.throttle_for_thrust(x[_T], V, rho, clip=True)
+        rb = self.rigid_body
+        C, qbar = rb.coefficients(x, u_air)
+        nz = -qbar * rb.S * C[2] / (rb.mass * G0)
+        return x[:_N_RIGID] + [gamma] + x[_SURF] + u_air[1:] + [x[_T], u_air[0], throttle, nz]
 
     # ------------------------------------------------------------------ checks
     @staticmethod
-    def _checked(v, n, what, names):
+    def _checked_values(v, n, what, names):
+        """``v`` as a list of n Python floats; PlantInputError naming the entry if unusable."""
         try:
             arr = np.asarray(v, dtype=float)
         except (TypeError, ValueError):
             raise PlantInputError(f"{what}: must be {n} numbers ({', '.join(names)})") from None
         if arr.shape != (n,):
             raise PlantInputError(f"{what}: shape {arr.shape} must be ({n},) ({', '.join(names)})")
-        if not np.all(np.isfinite(arr)):
-            i = int(np.flatnonzero(~np.isfinite(arr))[0])
-            raise PlantInputError(f"{what}[{names[i]}]: {arr[i]!r} is not finite")
-        if what == "state" and not arr[0] > 0.0:
-            raise PlantInputError(f"state[V]: airspeed must be positive, got {arr[0]!r} m/s")
-        return arr
+        values = arr.tolist()
+        if not math.isfinite(sum(values)):      # finite entries only overflow the sum: look at each
+            for i, value in enumerate(values):
+                if not math.isfinite(value):
+                    raise PlantInputError(f"{what}[{names[i]}]: {value!r} is not finite")
+        if what == "state" and not values[0] > 0.0:
+            raise PlantInputError(f"state[V]: airspeed must be positive, got {values[0]!r} m/s")
+        return values
 
     @staticmethod
-    def _checked_faults(faults):
+    def _held_faults(faults):
+        """HeldFaults snapshot of ``faults`` (None: healthy); PlantInputError for anything else."""
         if faults is None:
             return _HEALTHY
+        if isinstance(faults, HeldFaults):
+            return faults
         if not isinstance(faults, ChannelFaults):
             raise PlantInputError(f"faults: must be a ChannelFaults or None, got {type(faults).__name__}")
-        return faults
+        return faults.held()

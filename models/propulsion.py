@@ -71,6 +71,7 @@ class Propulsion:
         self._pm = tuple(float(c) for c in data.motor_power_poly)
         self.throttle_min, self.throttle_max = (float(v) for v in data.throttle_range)
         D = self.diameter
+        self._D2 = D ** 2
         self._D4 = D ** 4
         self._D5 = D ** 5
 
@@ -110,6 +111,8 @@ class Propulsion:
                             _horner(self._pm, self.throttle_min), _horner(self._pm, self.throttle_max),
                             1e-15, 1e-15)
         self.throttle_cut_in = float(cut_in)
+        self._p_full = _horner(self._pm, self.throttle_max)        # W, motor power at full throttle
+        self._p_cut_in = _horner(self._pm, self.throttle_cut_in)   # W, about 0
         # Full-throttle operating point of the last (V, rho) asked for: a plant
         # asks for it at the start of each step and its outputs at the end,
         # which is where the next step starts (one Brent solve instead of three).
@@ -173,14 +176,17 @@ class Propulsion:
         The propeller then windmills at J = J1 (CP = 0): T = rho V^2 D^2 CT(J1) / J1^2.
         """
         _check_flight(V, rho)
-        return rho * V * V * self.diameter ** 2 * self._ct_jmax / (self.j_max * self.j_max)
+        return self._min_thrust(V, rho)
 
-    def throttle_for_thrust(self, T, V, rho):
+    def throttle_for_thrust(self, T, V, rho, clip=False):
         """Throttle giving thrust ``T`` (N) at V (m/s), rho (kg/m^3) with the motor on.
 
         Parameters
         ----------
         T : float, N, in [min_thrust(V, rho), max_thrust(V, rho)]
+        clip : bool
+            True: clip ``T`` to [min_thrust, max_thrust] first instead of
+            raising (the throttle of the nearest thrust the motor can give).
 
         Returns
         -------
@@ -189,18 +195,20 @@ class Propulsion:
         Raises
         ------
         PropulsionError
-            ``T`` above max_thrust or below min_thrust (message names 'thrust'
-            and gives both numbers).
+            ``T`` above max_thrust or below min_thrust without ``clip``
+            (message names 'thrust' and gives both numbers).
         """
         _check_flight(V, rho)
+        if clip:
+            T = min(max(T, self._min_thrust(V, rho)), self._full_throttle(V, rho)[1])
         if not math.isfinite(T):
             raise PropulsionError(f"thrust: {T!r} N is not finite")
         n_full, T_max = self._full_throttle(V, rho)
-        P_full = _horner(self._pm, self.throttle_max)
+        P_full = self._p_full
+        T_min = self._min_thrust(V, rho)
         if T > T_max:
             raise PropulsionError(
                 f"thrust: {T:.6g} N exceeds max_thrust {T_max:.6g} N at V = {V:.6g} m/s, rho = {rho:.6g} kg/m^3")
-        T_min = self.min_thrust(V, rho)
         if T < T_min:
             raise PropulsionError(
                 f"thrust: {T:.6g} N is below min_thrust {T_min:.6g} N at V = {V:.6g} m/s, rho = {rho:.6g} kg/m^3")
@@ -212,15 +220,14 @@ class Propulsion:
         if f_lo >= 0.0:
             n = n_lo
         else:
-            n = _newton(lambda s: self._thrust_at_speed(s, V, rho) - T,
-                        lambda s: self._dthrust_dn(s, V, rho), self._n_thrust, n_lo, n_full)
+            n = _newton(self._thrust_residual, (V, rho, T), self._n_thrust, n_lo, n_full)
             if n is None:
                 n = _brent(lambda s: self._thrust_at_speed(s, V, rho) - T, n_lo, n_full,
                            f_lo, T_max - T, 1e-12, 1e-14)
             self._n_thrust = n
         P = self._power_at_speed(n, V, rho)
         t_lo = self.throttle_cut_in
-        g_lo = _horner(self._pm, t_lo) - P
+        g_lo = self._p_cut_in - P
         if g_lo >= 0.0:
             return t_lo
         if len(self._pm) == 3:
@@ -229,7 +236,8 @@ class Propulsion:
             disc = b * b - 4.0 * a * (c - P)
             if a != 0.0 and disc >= 0.0:
                 root = None
-                for cand in ((-b + math.sqrt(disc)) / (2.0 * a), (-b - math.sqrt(disc)) / (2.0 * a)):
+                sq = math.sqrt(disc)
+                for cand in ((-b + sq) / (2.0 * a), (-b - sq) / (2.0 * a)):
                     if t_lo <= cand <= self.throttle_max:
                         root = cand
                         break
@@ -243,10 +251,13 @@ class Propulsion:
         """(propeller speed rev/s, thrust N) at full throttle, cached for the last (V, rho)."""
         key = (V, rho)
         if key != self._full_key:
-            n = self._speed_for_power(_horner(self._pm, self.throttle_max), V, rho)
+            n = self._speed_for_power(self._p_full, V, rho)
             self._full_value = (n, self._thrust_at_speed(n, V, rho))
             self._full_key = key
         return self._full_value
+
+    def _min_thrust(self, V, rho):
+        return rho * V * V * self._D2 * self._ct_jmax / (self.j_max * self.j_max)
 
     def _thrust_at_speed(self, n, V, rho):
         if n <= 0.0:
@@ -262,8 +273,7 @@ class Propulsion:
         """Root n of rho n^3 D^5 CP(V/(nD)) = P on the branch J < j_max, P > 0."""
         n_lo = V / (self.j_max * self.diameter)        # J = j_max: absorbed power 0
         n_hi = max(2.0 * n_lo, (P / (rho * self._D5 * self._cp_low)) ** (1.0 / 3.0))
-        n = _newton(lambda s: self._power_at_speed(s, V, rho) - P,
-                    lambda s: self._dpower_dn(s, V, rho), self._n_power, n_lo, n_hi)
+        n = _newton(self._power_residual, (V, rho, P), self._n_power, n_lo, n_hi)
         if n is None:
             f_hi = self._power_at_speed(n_hi, V, rho) - P
             n = _brent(lambda s: self._power_at_speed(s, V, rho) - P, n_lo, n_hi,
@@ -271,15 +281,22 @@ class Propulsion:
         self._n_power = n
         return n
 
-    def _dpower_dn(self, n, V, rho):
-        """d/dn of rho n^3 D^5 CP(J), J = V/(nD): rho D^5 n^2 (3 CP - J CP')."""
-        J = V / (n * self.diameter)
-        return rho * self._D5 * n * n * (3.0 * _horner(self._cp, J) - J * _horner(self._dcp, J))
+    def _power_residual(self, n, V, rho, P):
+        """(rho n^3 D^5 CP(J) - P, its derivative in n: rho D^5 n^2 (3 CP - J CP')), J = V/(nD), n > 0.
 
-    def _dthrust_dn(self, n, V, rho):
-        """d/dn of rho n^2 D^4 CT(J): rho D^4 n (2 CT - J CT')."""
+        The expressions of :meth:`_power_at_speed`, with CP(J) evaluated once for both.
+        """
         J = V / (n * self.diameter)
-        return rho * self._D4 * n * (2.0 * _horner(self._ct, J) - J * _horner(self._dct, J))
+        cp = _horner(self._cp, J)
+        return (rho * n * n * n * self._D5 * cp - P,
+                rho * self._D5 * n * n * (3.0 * cp - J * _horner(self._dcp, J)))
+
+    def _thrust_residual(self, n, V, rho, T):
+        """(rho n^2 D^4 CT(J) - T, its derivative in n: rho D^4 n (2 CT - J CT')), J = V/(nD), n > 0."""
+        J = V / (n * self.diameter)
+        ct = _horner(self._ct, J)
+        return (rho * n * n * self._D4 * ct - T,
+                rho * self._D4 * n * (2.0 * ct - J * _horner(self._dct, J)))
 
 
 def _check_flight(V, rho):
@@ -297,22 +314,25 @@ def _horner(coeffs, x):
     return y
 
 
-def _newton(f, df, x0, lo, hi, rtol=1e-14, maxiter=6):
+def _newton(fdf, args, x0, lo, hi, rtol=1e-14, maxiter=6):
     """Newton's method for a root of an increasing f in [lo, hi] from a warm start ``x0``.
 
-    Returns None (the caller falls back to Brent's method) without a start,
-    when an iterate leaves [lo, hi], or when it has not converged to
-    |dx| <= rtol |x| within ``maxiter`` steps. Quadratic convergence from a
-    nearby previous solution usually needs two or three steps.
+    ``fdf(x, *args)`` returns (f(x), f'(x)). Returns None (the caller falls
+    back to Brent's method) without a start, when an iterate leaves (0, hi]
+    or [lo, hi], or when it has not converged to |dx| <= rtol |x| within
+    ``maxiter`` steps. Quadratic convergence from a nearby previous solution
+    usually needs two or three steps.
     """
     if x0 is None or not (lo < x0 < hi):
         return None
     x = x0
     for _ in range(maxiter):
-        d = df(x)
+        if not x > 0.0:
+            return None
+        f, d = fdf(x, *args)
         if not d > 0.0:
             return None
-        step = f(x) / d
+        step = f / d
         x -= step
         if not (lo <= x <= hi):
             return None

@@ -45,12 +45,19 @@ class RigidBodyModel:
     ----------
     data : AircraftData
     aero : AeroModel, optional
-        Built from ``data`` when omitted.
+        Built from ``data`` when omitted. Any object with ``matrix(alpha)``,
+        the (6, 11) matrix K of :mod:`models.aero`, will do; its
+        ``coefficients(alpha, z)`` (K(alpha) @ z as a list, see
+        :meth:`AeroModel.coefficients`) is used when it has one.
     """
 
     def __init__(self, data, aero=None):
         self.data = data
         self.aero = aero if aero is not None else build_aero_model(data)
+        if hasattr(self.aero, "coefficients"):
+            self._aero_coefficients = self.aero.coefficients
+        else:
+            self._aero_coefficients = self._coefficients_from_matrix
         self.mass = data.mass
         self.S, self.b, self.cbar = data.S, data.b, data.cbar
         self.J = np.array(data.inertia, dtype=float)
@@ -61,18 +68,37 @@ class RigidBodyModel:
     def forces_and_moments(self, x, u):
         """Aerodynamic coefficients and dynamic pressure.
 
+        Parameters
+        ----------
+        x : array_like (12,), state; u : array_like (7,), inputs (real or complex)
+
         Returns
         -------
         C : ndarray (6,)  [CX, CY, CZ, Cl, Cm, Cn]
         qbar : float, Pa
         """
-        V, alpha, beta, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
+        C, qbar = self.coefficients(_as_list(x), _as_list(u))
+        return np.array(C), qbar
+
+    def coefficients(self, x, u):
+        """Plain-number form of :meth:`forces_and_moments`: (list of 6 coefficients, qbar in Pa).
+
+        Parameters
+        ----------
+        x : list, the state (only entries 0-5 and 9, V ... r and h, are read;
+            a longer list such as the plant state works too)
+        u : list (7,), thrust (N) and surface deflections (rad)
+        """
+        V, beta, p, q, r = x[0], x[2], x[3], x[4], x[5]
         rho = density(x[9])
         k = 0.5 / V
-        z = np.array([1.0, beta, p * self.b * k, q * self.cbar * k, r * self.b * k,
-                      u[1], u[2], u[3], u[4], u[5], u[6]])
-        C = self.aero.matrix(alpha) @ z
-        return C, 0.5 * rho * V * V
+        z = [1.0, beta, p * self.b * k, q * self.cbar * k, r * self.b * k,
+             u[1], u[2], u[3], u[4], u[5], u[6]]
+        return self._aero_coefficients(x[1], z), 0.5 * rho * V * V
+
+    def _coefficients_from_matrix(self, alpha, z):
+        """K(alpha) @ z as a list, for an aero model that only gives ``matrix(alpha)``."""
+        return (self.aero.matrix(alpha) @ np.array(z)).tolist()
 
     def derivatives(self, x, u):
         """State derivative dx/dt, shape (12,).
@@ -86,15 +112,30 @@ class RigidBodyModel:
         differentiation) with :mod:`cmath`.
         """
         lib = cmath if _is_complex(x, u) else math
+        return np.array(self.rates(_as_list(x), _as_list(u), lib))
+
+    def rates(self, x, u, lib=math):
+        """Plain-number form of :meth:`derivatives`, the one implementation of the equations.
+
+        Scalar arithmetic on Python numbers is several times cheaper than on
+        numpy scalars or small arrays (the plant calls this at every
+        integration stage).
+
+        Parameters
+        ----------
+        x : list, the state (entries 0-11 are read; a longer list such as the
+            plant state works too)
+        u : list (7,), thrust (N) and surface deflections (rad)
+        lib : module, :mod:`math` for real numbers, :mod:`cmath` for complex
+
+        Returns
+        -------
+        list of 12, dx/dt in the order of STATE_NAMES
+        """
         sin, cos, tan = lib.sin, lib.cos, lib.tan
-        # Plain Python numbers: scalar arithmetic on them is several times
-        # cheaper than on numpy scalars (this runs at every integration stage).
-        x = x.tolist() if hasattr(x, "tolist") else list(x)
-        u = u.tolist() if hasattr(u, "tolist") else list(u)
         V, alpha, beta, p, q, r, phi, theta, psi = x[:9]
         T = u[0]
-        C, qbar = self.forces_and_moments(x, u)
-        CX, CY, CZ, Cl, Cm, Cn = C.tolist()
+        (CX, CY, CZ, Cl, Cm, Cn), qbar = self.coefficients(x, u)
         m = self.mass
         qS = qbar * self.S
         sa, ca = sin(alpha), cos(alpha)
@@ -117,17 +158,17 @@ class RigidBodyModel:
         L = qS * self.b * Cl
         M = qS * self.cbar * Cm
         N = qS * self.b * Cn
-        J = self._J
-        h1 = J[0][0] * p + J[0][1] * q + J[0][2] * r
-        h2 = J[1][0] * p + J[1][1] * q + J[1][2] * r
-        h3 = J[2][0] * p + J[2][1] * q + J[2][2] * r
+        (J11, J12, J13), (J21, J22, J23), (J31, J32, J33) = self._J
+        h1 = J11 * p + J12 * q + J13 * r
+        h2 = J21 * p + J22 * q + J23 * r
+        h3 = J31 * p + J32 * q + J33 * r
         m1 = L - (q * h3 - r * h2)
         m2 = M - (r * h1 - p * h3)
         m3 = N - (p * h2 - q * h1)
-        Ji = self._Jinv
-        pdot = Ji[0][0] * m1 + Ji[0][1] * m2 + Ji[0][2] * m3
-        qdot = Ji[1][0] * m1 + Ji[1][1] * m2 + Ji[1][2] * m3
-        rdot = Ji[2][0] * m1 + Ji[2][1] * m2 + Ji[2][2] * m3
+        (I11, I12, I13), (I21, I22, I23), (I31, I32, I33) = self._Jinv
+        pdot = I11 * m1 + I12 * m2 + I13 * m3
+        qdot = I21 * m1 + I22 * m2 + I23 * m3
+        rdot = I31 * m1 + I32 * m2 + I33 * m3
         # Kinematics (Eqs. 26-28).
         phidot = p + (q * sp + r * cp) * tan(theta)
         thetadot = q * cp - r * sp
@@ -137,10 +178,15 @@ class RigidBodyModel:
         north_dot = ub * ct * cps + vb * (sp * st * cps - cp * sps) + wb * (cp * st * cps + sp * sps)
         east_dot = ub * ct * sps + vb * (sp * st * sps + cp * cps) + wb * (cp * st * sps - sp * cps)
         hdot = ub * st - vb * sp * ct - wb * cp * ct
-        return np.array([Vdot, alphadot, betadot, pdot, qdot, rdot,
-                         phidot, thetadot, psidot, hdot, north_dot, east_dot])
+        return [Vdot, alphadot, betadot, pdot, qdot, rdot,
+                phidot, thetadot, psidot, hdot, north_dot, east_dot]
 
 
 def _is_complex(x, u):
     return getattr(x, "dtype", None) is not None and x.dtype.kind == "c" or \
         getattr(u, "dtype", None) is not None and u.dtype.kind == "c"
+
+
+def _as_list(v):
+    """An array or sequence as a list of Python numbers."""
+    return v.tolist() if hasattr(v, "tolist") else list(v)

@@ -135,6 +135,30 @@ def test_aircraft_fmu_equals_the_plant_stepped_directly(fmu_dir):
         f.close()
 
 
+def test_aircraft_outputs_read_in_any_order_or_mixed_with_inputs_agree(fmu_dir):
+    """One getReal of all outputs (answered from the slave's output vector), of a shuffled subset, of
+    single outputs, and of outputs mixed with inputs (the per-variable path) give the same values."""
+    from models.plant import OUTPUT_NAMES
+    f = SingleFmu(_path(fmu_dir, "aircraft"))
+    try:
+        f.initialize()
+        f.set(**{"fault.elevator.effectiveness": 0.7, "fault.elevator.bias": 0.01, "elevator_cmd": -0.05})
+        for k in range(3):
+            f.fmu.doStep(k * 0.01, 0.01)
+        all_values = dict(zip(OUTPUT_NAMES, f.get(list(OUTPUT_NAMES))))
+        rng = np.random.default_rng(3)
+        subset = list(rng.permutation(OUTPUT_NAMES)[:11])
+        assert f.get(subset) == [all_values[n] for n in subset]
+        assert [f.get([n])[0] for n in OUTPUT_NAMES] == [all_values[n] for n in OUTPUT_NAMES]
+        mixed = ["elevator_eff", "elevator_cmd", "V", "fault.elevator.bias", "nz"]
+        got = f.get(mixed)
+        assert got[1] == -0.05 and got[3] == 0.01
+        assert [got[0], got[2], got[4]] == [all_values["elevator_eff"], all_values["V"], all_values["nz"]]
+        assert all_values["elevator_eff"] == pytest.approx(0.7 * all_values["delta_elevator"] + 0.01, abs=1e-15)
+    finally:
+        f.close()
+
+
 def test_aircraft_fmu_nan_input_fails_the_step_naming_the_input(fmu_dir):
     from fmpy.fmi1 import FMICallException
     f = SingleFmu(_path(fmu_dir, "aircraft"))
@@ -150,6 +174,17 @@ def test_aircraft_fmu_nan_input_fails_the_step_naming_the_input(fmu_dir):
         with pytest.raises(FMICallException):
             f.fmu.doStep(0.01, 0.01)
         assert "fault.thrust.effectiveness" in [m for s, m in f.messages if s == 3][-1]
+        # two non-finite inputs: the first declared is named; once both are finite again the step runs
+        f.set(**{"fault.thrust.effectiveness": 1.0}, rudder_cmd=-math.inf, thrust_cmd=math.nan)
+        with pytest.raises(FMICallException):
+            f.fmu.doStep(0.01, 0.01)
+        assert "input thrust_cmd" in [m for s, m in f.messages if s == 3][-1]
+        f.set(thrust_cmd=10.0)
+        with pytest.raises(FMICallException):
+            f.fmu.doStep(0.01, 0.01)
+        assert "input rudder_cmd" in [m for s, m in f.messages if s == 3][-1]
+        f.set(rudder_cmd=0.0)
+        f.fmu.doStep(0.01, 0.01)
     finally:
         f.close()
 

@@ -29,7 +29,7 @@ The resources folder carries ``models/`` (with the aircraft data), this
 script, ``fmus/slave_base.py`` and ``artifacts/aircraft.json``.
 """
 from fmus.slave_base import ProjectSlave as Fmi2Slave
-from fmus.slave_base import keep_module_globals
+from fmus.slave_base import VectorOutput, keep_module_globals
 
 keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.slave_base
 
@@ -85,9 +85,9 @@ class AircraftFmu(Fmi2Slave):
         self.commands = [float(v) for v in self.plant.hold_commands(x0)]
         self.fault_values = {f: [1.0 if f == "effectiveness" else 0.0] * len(CHANNELS) for f in FAULT_FIELDS}
         self.stuck = [False] * len(CHANNELS)
-        self._faults = ChannelFaults.healthy()
+        self._faults = ChannelFaults.healthy().held()
         self._faults_dirty = False
-        self._out = None
+        self.outputs = VectorOutput(self._compute_outputs)     # OUTPUT_NAMES order
         self._failed = False
 
         self.add_integer("substeps", "parameter", "RK4 steps per communication step (>= 1)",
@@ -126,7 +126,7 @@ class AircraftFmu(Fmi2Slave):
         def set_value(v):
             self.x0[i] = v
             self.x[i] = v
-            self._out = None
+            self.outputs.invalidate()
         return set_value
 
     def _set_substeps(self, v):
@@ -139,7 +139,7 @@ class AircraftFmu(Fmi2Slave):
             if values[k] != v:
                 values[k] = v
                 self._faults_dirty = True
-                self._out = None
+                self.outputs.invalidate()
         return set_value
 
     def _stuck_setter(self, k):
@@ -161,33 +161,27 @@ class AircraftFmu(Fmi2Slave):
         return []
 
     def _output_getter(self, name):
-        def get_value():
-            if self._out is None:
-                self._out = self._compute_outputs()
-            return self._out[name]
-        return get_value
+        return self.outputs.getter(OUTPUT_NAMES.index(name))
 
     # ------------------------------------------------------------------ model
     def _current_faults(self):
-        """ChannelFaults of the fault inputs (rebuilt only when one changed); FaultError if invalid."""
+        """The fault inputs as a HeldFaults snapshot (rebuilt only when one changed); FaultError if invalid."""
         if self._faults_dirty:
             self._faults = ChannelFaults(effectiveness=self.fault_values["effectiveness"],
                                          stuck=self.stuck, bias=self.fault_values["bias"],
-                                         additive=self.fault_values["additive"])
+                                         additive=self.fault_values["additive"]).held()
             self._faults_dirty = False
         return self._faults
 
     def _compute_outputs(self):
+        """Every output, a list in OUTPUT_NAMES order."""
         try:
-            return self.plant.outputs(self.x, self._current_faults())
+            return self.plant.output_values(self.x, self._current_faults())
         except (FaultError, PlantInputError) as err:
             # Invalid fault input: the state-only outputs are still right, the rest is NaN.
             self.log_error(f"outputs: {_fault_input_message(err)}")
-            out = self.plant.outputs(self.x, None)
-            for name in out:
-                if self._feedthrough_of(name):
-                    out[name] = float("nan")
-            return out
+            out = self.plant.output_values(self.x, None)
+            return [float("nan") if self._feedthrough_of(name) else v for name, v in zip(OUTPUT_NAMES, out)]
 
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -198,7 +192,7 @@ class AircraftFmu(Fmi2Slave):
             self.plant.actuators.check_state(self.x[12:18], "x0 position")
         except ValueError as err:
             self.fail_setup(f"x0: {err}")
-        self._out = None
+        self.outputs.invalidate()
         self.check_project_code()
 
     def do_step(self, current_time, step_size):
@@ -218,7 +212,7 @@ class AircraftFmu(Fmi2Slave):
             self._failed = True
             self.log_error(f"step at t = {current_time:.6g} s: {err}")
             return False
-        self._out = None
+        self.outputs.invalidate()
         return True
 
 

@@ -28,7 +28,7 @@ initialisation those of the start time. Bad slot parameters fail
 ``fmi2ExitInitializationMode`` with a logged message naming the parameter.
 """
 from fmus.slave_base import ProjectSlave as Fmi2Slave
-from fmus.slave_base import keep_module_globals
+from fmus.slave_base import VectorOutput, keep_module_globals
 
 keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.slave_base
 
@@ -38,6 +38,7 @@ N_SLOTS = 4
 NEVER = 1e9
 CHANNEL_CODES = ", ".join(f"{i + 1} {c}" for i, c in enumerate(CHANNELS))
 KIND_CODES = ", ".join(f"{i + 1} {k}" for i, k in enumerate(FAULT_KINDS))
+OUTPUT_FIELDS = ("effectiveness", "stuck", "bias", "additive", "active")    # per channel, in this order
 
 
 class FaultInjectorFmu(Fmi2Slave):
@@ -56,7 +57,7 @@ class FaultInjectorFmu(Fmi2Slave):
         self.t_start = 0.0
         self.n_steps = 0
         self.last_step = None
-        self._out = None
+        self.outputs = VectorOutput(lambda: self._outputs_at(self.time))
         params = []
         for k, slot in enumerate(self.slots, start=1):
             p = f"fault{k}"
@@ -99,15 +100,11 @@ class FaultInjectorFmu(Fmi2Slave):
     def _slot_setter(self, slot, key):
         def set_value(v):
             slot[key] = v
-            self._out = None
+            self.outputs.invalidate()
         return set_value
 
     def _out_getter(self, field, i):
-        def get_value():
-            if self._out is None:
-                self._out = self._outputs_at(self.time)
-            return self._out[field][i]
-        return get_value
+        return self.outputs.getter(OUTPUT_FIELDS.index(field) + len(OUTPUT_FIELDS) * i)
 
     def build_schedule(self):
         """FaultSchedule of the slots in use; FaultError naming the slot parameter if one is bad."""
@@ -131,6 +128,7 @@ class FaultInjectorFmu(Fmi2Slave):
         return FaultSchedule(faults)
 
     def _outputs_at(self, t):
+        """Every output at time t, a list: for each channel the OUTPUT_FIELDS in order."""
         # The outputs are piecewise constant: cache them by the set of faults acting.
         acting = tuple(fault.active(t) for fault in self.schedule.faults)
         out = self._cache.get(acting)
@@ -140,15 +138,17 @@ class FaultInjectorFmu(Fmi2Slave):
             for fault, on in zip(self.schedule.faults, acting):
                 if on:
                     active[fault.index] = True
-            out = {"effectiveness": f.effectiveness.tolist(), "stuck": f.stuck.tolist(), "bias": f.bias.tolist(),
-                   "additive": f.additive.tolist(), "active": active}
+            out = []
+            for i in range(len(CHANNELS)):
+                out += [float(f.effectiveness[i]), bool(f.stuck[i]), float(f.bias[i]), float(f.additive[i]),
+                        active[i]]
             self._cache[acting] = out
         return out
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = self.t_start = float(start_time)
         self.n_steps = 0
-        self._out = None
+        self.outputs.invalidate()
 
     def exit_initialization_mode(self):
         try:
@@ -156,7 +156,7 @@ class FaultInjectorFmu(Fmi2Slave):
         except FaultError as err:
             self.fail_setup(str(err))
         self._cache = {}
-        self._out = None
+        self.outputs.invalidate()
         self.check_project_code()
 
     def do_step(self, current_time, step_size):
@@ -166,5 +166,5 @@ class FaultInjectorFmu(Fmi2Slave):
         self.t_start = self.t_start if step_size == self.last_step else current_time
         self.last_step = step_size
         self.time = self.t_start + self.n_steps * step_size
-        self._out = None
+        self.outputs.invalidate()
         return True

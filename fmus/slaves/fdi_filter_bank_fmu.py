@@ -39,25 +39,32 @@ Which u the filter sees:
 Timing: outputs at a communication point use the filter state and the
 inputs of that point (r depends directly on y through H). ``do_step(t, h)``
 advances w by the exact zero-order hold over h with rho, y and u held at
-their values of t (one matrix exponential of the augmented matrix,
-``design.fdi_closed_loop.expm_small``: the stepping of the in-Python closed
-loop :func:`design.fdi_closed_loop.simulate_closed_loop`), and the nominal
-actuators by ``substeps`` RK4 steps like the plant. Without a fault, and
+their values of t (:meth:`design.fdi_filter_bank.FilterBank.zoh_step_z`: the
+exponential's action by a truncated Taylor series with an a-priori bound,
+truncation below 1e-15 of the step's increment; the same hold as the
+in-Python closed loop :func:`design.fdi_closed_loop.simulate_closed_loop`,
+which takes it with a matrix exponential), and the nominal actuators by
+``substeps`` RK4 steps like the plant. Without a fault, and
 with a loss of effectiveness or a bias (which leave the actuator state
 alone), the nominal actuator state equals the measured one to the bit, so
 both settings of ``use_commands`` give the residuals of that in-Python loop.
 The state starts at ``w(0) = P x(0)``, x(0) the model state read from the
 inputs at initialisation (the residuals start at zero), and the nominal
 actuators at the measured positions.
+
+Cost: rho, y, u and the outputs of a communication point are computed once
+(when the master first reads an output or steps) and kept until an input or
+a parameter is set or the state moves; ``do_step`` reuses them.
 """
 from fmus.slave_base import ProjectSlave as Fmi2Slave
-from fmus.slave_base import keep_module_globals
+from fmus.slave_base import VectorOutput, keep_module_globals
 
 keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.slave_base
 
+from operator import itemgetter
+
 import numpy as np
 
-from design.fdi_closed_loop import expm_small
 from design.fdi_filter_bank import FilterBank
 from design.fdi_model import SchedulingFunction
 from models.aircraft_data import load_aircraft
@@ -154,15 +161,29 @@ class FdiFilterBankFmu(Fmi2Slave):
         start = self._start_values(model)
         start["elevator_cmd"], start["thrust_cmd"] = start["delta_elevator"], start["thrust"]
         self.inputs = [start.get(n, 0.0) for n in self.input_names]
-        self.surf = np.zeros(len(SURFACES))       # nominal surface positions (rad)
+        self.surf = [0.0] * len(SURFACES)         # nominal surface positions (rad)
         self.thrust_state = 0.0                   # nominal engine thrust (N)
         self.substeps = 1
         self.faults = list(self.bank.faults)
         self.thresholds = [DEFAULT_THRESHOLD.get(f, THRESHOLD_FALLBACK) for f in self.faults]
-        self.w = np.zeros(self.bank.n_w)
-        self._aug = np.zeros((self.bank.n_w + 1, self.bank.n_w + 1))
-        self._n_flat = self.bank.N.reshape(self.bank.N.shape[0], -1)
-        self._out = None
+        n = self.bank.n_w
+        # [w; y; u] of the current point: w lives in _z[:n] (self.w is that view), y and u are
+        # written by _compute_point; _coef = [1, rho] of the point
+        self._z = np.zeros(n + self.bank.n_outputs + self.bank.n_inputs)
+        self.w = self._z[:n]
+        self._coef = np.ones(self.bank.n_parameters + 1)
+        # nominal actuator channels: (surface index, command input index, position limit, rate limit,
+        # bandwidth) per surface model input, and the command input index of the thrust
+        act = self.actuators
+        self._surface_channels = [(ch[1], self.cmd_index[j], float(act.position_limit[ch[1]]),
+                                   float(act.rate_limit[ch[1]]), float(act.bandwidth[ch[1]]))
+                                  for j, ch in enumerate(self.channels) if ch is not None and ch[0] == "surface"]
+        thrust = [self.cmd_index[j] for j, ch in enumerate(self.channels) if ch is not None and ch[0] == "thrust"]
+        self._thrust_cmd_index = thrust[0] if thrust else None
+        # every output of the current point: [residual..., rho..., alarm...] (one per fault, N, one per fault)
+        self.point = VectorOutput(self._compute_point)
+        self._signal_args = _entries(self.s_index)
+        self._y_of = _entries(self.y_index)
 
         self.add_integer("substeps", "parameter", "RK4 steps of the nominal actuator models per communication step (the aircraft FMU's substeps)",
                          getter=lambda: self.substeps, setter=self._set_substeps, start=1)
@@ -173,7 +194,8 @@ class FdiFilterBankFmu(Fmi2Slave):
         for k, f in enumerate(self.faults):
             self.add_real(f"threshold.{f}", "parameter", _unit(fault_units.get(f, "1")),
                           f"alarm threshold on |residual.{f}|", getter=self.item_getter(self.thresholds, k),
-                          setter=self.item_setter(self.thresholds, k), start=self.thresholds[k])
+                          setter=self.item_setter(self.thresholds, k, self.point.invalidate),
+                          start=self.thresholds[k])
         model_name = {plant_signal(n, plant_outputs): n for n in self.u_model}
         for i, name in enumerate(self.input_names):
             unit = units.get(name, units.get(model_name.get(name, name), "1"))
@@ -192,15 +214,17 @@ class FdiFilterBankFmu(Fmi2Slave):
                 raise ValueError(f"filters[{k}]: {sl.stop - sl.start} residuals; the FMU handles one per fault")
             self.add_real(f"residual.{f}", "output", _unit(fault_units.get(f, "1")),
                           f"residual of the {f} filter (blind to the other faults)",
-                          getter=self._residual_getter(k), feedthrough=all_inputs,
+                          getter=self.point.getter(k), feedthrough=all_inputs,
                           initial_dependencies=all_inputs)
         for k, f in enumerate(self.faults):
             self.add_boolean(f"alarm.{f}", "output", f"|residual.{f}| > threshold.{f}",
-                             getter=self._alarm_getter(k), feedthrough=all_inputs,
+                             getter=self.point.getter(self.bank.n_r + self.bank.n_parameters + k),
+                             feedthrough=all_inputs,
                              initial_dependencies=all_inputs + params)
         for j, pname in enumerate(self.bank.parameter_names):
             self.add_real(f"rho.{pname}", "output", "1", f"scheduling parameter {pname} (model units)",
-                          getter=self._rho_getter(j), feedthrough=[self.input_names[i] for i in self.s_index],
+                          getter=self.point.getter(self.bank.n_r + j),
+                          feedthrough=[self.input_names[i] for i in self.s_index],
                           initial_dependencies=[self.input_names[i] for i in self.s_index])
 
     @staticmethod
@@ -218,43 +242,31 @@ class FdiFilterBankFmu(Fmi2Slave):
 
     def _set_use_commands(self, v):
         self.use_commands = bool(v)
-        self._out = None
+        self._drop_output()
 
     def _drop_output(self):
-        self._out = None
-
-    def _residual_getter(self, k):
-        return lambda: float(self._outputs()[0][k])
-
-    def _alarm_getter(self, k):
-        return lambda: bool(abs(self._outputs()[0][k]) > self.thresholds[k])
-
-    def _rho_getter(self, j):
-        return lambda: float(self._outputs()[1][j])
+        self.point.invalidate()
 
     # ------------------------------------------------------------------ model
-    def _signals(self):
+    def _compute_point(self):
+        """[residual..., rho..., alarm...] at the current inputs and state; fills ``_z[n:]`` = [y; u]
+        and ``_coef[1:]`` = rho for do_step. ValueError (from the scheduling) for signals it rejects."""
         v = self.inputs
-        y = np.array([v[i] for i in self.y_index])
+        rho = self.scheduling.values(*self._signal_args(v))
+        yu = list(self._y_of(v))
         if self.use_commands:
-            u = self._nominal_u(self.surf, self.thrust_state)
+            yu += self._nominal_u()
         else:
-            u = np.array([self.fictitious_value if i is None else v[i] for i in self.u_index])
-        rho = self.scheduling(*(v[i] for i in self.s_index))
-        return y, u, rho
+            yu += [self.fictitious_value if i is None else v[i] for i in self.u_index]
+        self._z[self.bank.n_w:] = yu
+        self._coef[1:] = rho
+        r = self.bank.residuals_z(self._z).tolist()
+        return r + rho + [abs(rk) > thr for rk, thr in zip(r, self.thresholds)]
 
-    def _nominal_u(self, surf, thrust):
-        u = np.empty(len(self.channels))
-        for j, ch in enumerate(self.channels):
-            u[j] = self.fictitious_value if ch is None else (thrust if ch[0] == "thrust" else surf[ch[1]])
-        return u
-
-    def _outputs(self):
-        if self._out is None:
-            y, u, rho = self._signals()
-            _, r = self.bank.derivatives(rho, self.w, y, u)
-            self._out = (r, rho)
-        return self._out
+    def _nominal_u(self):
+        """u of the nominal actuator and engine states, a list in model-input order."""
+        return [self.fictitious_value if ch is None else (self.thrust_state if ch[0] == "thrust" else self.surf[ch[1]])
+                for ch in self.channels]
 
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -266,68 +278,74 @@ class FdiFilterBankFmu(Fmi2Slave):
         if bad is not None:
             self.fail_setup(f"input {bad[0]}: {bad[1]!r} is not a finite number at initialisation")
         x0 = np.array([self.inputs[i] for i in self.x_index])
-        self.w = self.bank.initial_state(x0) if self.bank.P is not None else np.zeros(self.bank.n_w)
-        self.surf = np.zeros(len(SURFACES))
+        self.w[:] = self.bank.initial_state(x0) if self.bank.P is not None else 0.0
+        self.surf = [0.0] * len(SURFACES)
         for j, ch in enumerate(self.channels):
             if ch is not None and ch[0] == "surface":
-                self.surf[ch[1]] = self.inputs[self.u_index[j]]
+                self.surf[ch[1]] = float(self.inputs[self.u_index[j]])
             elif ch is not None:
                 self.thrust_state = float(self.inputs[self.u_index[j]])
-        self._out = None
+        self._drop_output()
         self.check_project_code()
 
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         try:
-            y, u, rho = self._signals()
+            self.point.values()             # rho, y, u of this point in _coef and _z (cached)
         except ValueError as err:
             self.log_error(f"scheduling at t = {current_time:.6g} s: {err}")
             return False
-        self.w = self._zoh_step(self.w, rho, y, u, step_size)
+        self.w[:] = self.bank.zoh_step_z(self._coef, self._z, step_size)
         if self.use_commands:
-            self.surf, self.thrust_state = self._step_actuators(step_size)
-        self._out = None
+            self._step_actuators(step_size)
+        self._drop_output()
         return True
 
-
-    def _zoh_step(self, w, rho, y, u, dt):
-        """w after dt with rho, y, u held: exact zero-order hold, one matrix exponential of
-        [[N dt, b dt], [0, 0]], b = -G y + F u (the scheme of design.fdi_closed_loop)."""
-        n = self.bank.n_w
-        coef = np.concatenate(([1.0], rho))
-        Nk = (coef @ self._n_flat).reshape(n, n)
-        b, _ = self.bank.derivatives(rho, np.zeros(n), y, u)
-        self._aug[:n, :n] = Nk * dt
-        self._aug[:n, n] = b * dt
-        E = expm_small(self._aug)
-        return E[:n, :n] @ w + E[:n, n]
-
     def _step_actuators(self, dt):
-        """Nominal surface and engine states after dt: ``substeps`` RK4 steps as AircraftPlant.step_rk4
-        takes them (commands and full-throttle thrust held), so without a fault they equal the plant's."""
+        """Advance the nominal surface and engine states by dt: ``substeps`` RK4 steps as
+        AircraftPlant.step_rk4 takes them (commands and full-throttle thrust held), in plain floats
+        with the same operations as the plant's arrays (the actuator law of models.actuators:
+        rate = clip(bandwidth (clip(cmd, +-position limit) - position), +-rate limit), position
+        clipped after each step; thrust rate from Engine.derivative), so without a fault they equal
+        the plant's to the bit."""
         v = self.inputs
-        cmd = np.zeros(len(SURFACES))
-        thrust_cmd = 0.0
-        for j, ch in enumerate(self.channels):
-            if ch is None:
-                continue
-            if ch[0] == "surface":
-                cmd[ch[1]] = v[self.cmd_index[j]]
-            else:
-                thrust_cmd = v[self.cmd_index[j]]
-        T_max = max(0.0, self.propulsion.max_thrust(float(v[self.v_index]), density(float(v[self.h_index]))))
-        act, eng = self.actuators, self.engine
         h = dt / self.substeps
-        s, T = self.surf, self.thrust_state
-        for _ in range(self.substeps):
-            b1, c1 = act.derivatives(s, cmd), eng.derivative(T, thrust_cmd, T_max)
-            b2, c2 = act.derivatives(s + 0.5 * h * b1, cmd), eng.derivative(T + 0.5 * h * c1, thrust_cmd, T_max)
-            b3, c3 = act.derivatives(s + 0.5 * h * b2, cmd), eng.derivative(T + 0.5 * h * c2, thrust_cmd, T_max)
-            b4, c4 = act.derivatives(s + h * b3, cmd), eng.derivative(T + h * c3, thrust_cmd, T_max)
-            s = act.saturate(s + (h / 6.0) * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
-            T = T + (h / 6.0) * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-        return s, T
+        h2, h6 = 0.5 * h, h / 6.0
+        for i, cmd_i, lim, rl, bw in self._surface_channels:
+            c = v[cmd_i]
+            c = lim if c > lim else (-lim if c < -lim else c)
+            s = self.surf[i]
+            for _ in range(self.substeps):
+                b1 = bw * (c - s)
+                b1 = rl if b1 > rl else (-rl if b1 < -rl else b1)
+                b2 = bw * (c - (s + h2 * b1))
+                b2 = rl if b2 > rl else (-rl if b2 < -rl else b2)
+                b3 = bw * (c - (s + h2 * b2))
+                b3 = rl if b3 > rl else (-rl if b3 < -rl else b3)
+                b4 = bw * (c - (s + h * b3))
+                b4 = rl if b4 > rl else (-rl if b4 < -rl else b4)
+                s = s + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                s = lim if s > lim else (-lim if s < -lim else s)
+            self.surf[i] = s
+        if self._thrust_cmd_index is not None:
+            T_max = max(0.0, self.propulsion.max_thrust(float(v[self.v_index]), density(float(v[self.h_index]))))
+            deriv, cmd, T = self.engine.derivative, v[self._thrust_cmd_index], self.thrust_state
+            for _ in range(self.substeps):
+                c1 = deriv(T, cmd, T_max)
+                c2 = deriv(T + h2 * c1, cmd, T_max)
+                c3 = deriv(T + h2 * c2, cmd, T_max)
+                c4 = deriv(T + h * c3, cmd, T_max)
+                T = T + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+            self.thrust_state = T
+
+
+def _entries(indices):
+    """Callable: list -> tuple of its entries at ``indices``."""
+    if len(indices) == 1:
+        i = indices[0]
+        return lambda values: (values[i],)
+    return itemgetter(*indices)
 
 
 def _unit(unit):

@@ -117,6 +117,9 @@ class LtiController:
         self.n_states, self.n_inputs, self.n_outputs = n, m, p
         self._h = None
         self._Ad = self._Bd = None
+        self._CD = np.hstack([self.C, self.D])      # y - output_offsets = [C D] [x; u - input_offsets]
+        self._AB_h = None
+        self._AB = None
 
     def discretize(self, h):
         """(Ad, Bd) of the zero-order-hold discretisation for step h (s), cached."""
@@ -129,16 +132,48 @@ class LtiController:
             self._Ad, self._Bd, self._h = E[:n, :n], E[:n, n:], h
         return self._Ad, self._Bd
 
+    def state_map(self, h):
+        """[Ad Bd], (n, n + m), for step h (s), cached: ``x(t + h) = [Ad Bd] [x(t); u - input_offsets]``."""
+        if h != self._AB_h:
+            Ad, Bd = self.discretize(h)
+            self._AB = np.hstack([Ad, Bd])
+            self._AB_h = h
+        return self._AB
+
     def output(self, x, u):
         """Controller output (p,) at state x (n,) and input u (m,), SI."""
-        du = np.asarray(u, dtype=float) - self.input_offsets
-        return self.C @ x + self.D @ du + self.output_offsets
+        return self._CD @ self._z(x, u) + self.output_offsets
 
     def step(self, x, u, h):
         """State after a step h (s) with input u held, ndarray (n,)."""
         if self.n_states == 0:
             return x
+        self._check_step(h)
+        return self.state_map(h) @ self._z(x, u)
+
+    def output_and_step(self, x, u, h):
+        """(:meth:`output`, :meth:`step`) of the same x, u and h, sharing their work (the same numbers).
+
+        Parameters
+        ----------
+        x : ndarray (n,); u : array_like (m,), SI; h : float, s, > 0
+
+        Returns
+        -------
+        y : ndarray (p,), the output at the current time
+        x_next : ndarray (n,), the state after h
+        """
+        z = self._z(x, u)
+        y = self._CD @ z + self.output_offsets
+        if self.n_states == 0:
+            return y, x
+        self._check_step(h)
+        return y, self.state_map(h) @ z
+
+    def _z(self, x, u):
+        return np.concatenate((x, np.asarray(u, dtype=float) - self.input_offsets))
+
+    @staticmethod
+    def _check_step(h):
         if not (math.isfinite(h) and h > 0.0):
             raise ControllerFileError(f"step size: must be positive, got {h!r} s")
-        Ad, Bd = self.discretize(h)
-        return Ad @ x + Bd @ (np.asarray(u, dtype=float) - self.input_offsets)

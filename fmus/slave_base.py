@@ -184,6 +184,7 @@ class ProjectSlave(Fmi2Slave):
         self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
         self.project_code_warnings = []
         self._accessor_cache = {}
+        self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
 
     # ------------------------------------------------------------------ variables
     def add_real(self, name, causality, unit, description, getter, setter=None, start=None,
@@ -275,8 +276,13 @@ class ProjectSlave(Fmi2Slave):
         return set_value
 
     # the master asks for the same value references at every communication
-    # point, so the accessors are resolved (and type-checked) once per list.
+    # point, so the accessors are resolved (and type-checked) once per list;
+    # the list of the last call of each kind is compared first (cheaper than
+    # hashing it).
     def _accessors(self, vrs, cls, kind):
+        last = self._last_call.get((kind, cls))
+        if last is not None and last[0] == vrs:
+            return last[1]
         key = (kind, cls, tuple(vrs))
         acc = self._accessor_cache.get(key)
         if acc is None:
@@ -290,10 +296,14 @@ class ProjectSlave(Fmi2Slave):
                     raise TypeError(f"Variable {var.name} (valueReference={vr}) cannot be set")
                 acc.append(fn)
             self._accessor_cache[key] = acc
+        self._last_call[(kind, cls)] = (list(vrs), acc)
         return acc
 
     def _reader(self, vrs, cls, convert):
         """Callable () -> list of the values of ``vrs`` (one VectorOutput read when they all come from one)."""
+        last = self._last_call.get(("read", cls))
+        if last is not None and last[0] == vrs:
+            return last[1]
         key = ("read", cls, tuple(vrs))
         read = self._accessor_cache.get(key)
         if read is None:
@@ -305,6 +315,7 @@ class ProjectSlave(Fmi2Slave):
                 def read():
                     return [convert(g()) for g in getters]
             self._accessor_cache[key] = read
+        self._last_call[("read", cls)] = (list(vrs), read)
         return read
 
     def get_real(self, vrs):
@@ -320,7 +331,7 @@ class ProjectSlave(Fmi2Slave):
         for s, v in zip(self._accessors(vrs, Real, "set"), values):
             s(v)
         # Track non-finite inputs here, once per set, rather than reading every input at every step.
-        if self._nonfinite or not all(map(math.isfinite, values)):
+        if self._nonfinite or not math.isfinite(sum(values)):     # (a finite sum: all finite)
             order = self._input_order
             for vr, v in zip(vrs, values):
                 i = order.get(vr)

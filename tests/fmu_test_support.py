@@ -82,3 +82,13 @@ class SingleFmu:
         except Exception:
             pass
         self.fmu.freeInstance()
+
+
+def assert_step_fails_naming(f, t, h, text):
+    """doStep(t, h) of SingleFmu ``f`` is refused and the last fmi2Error message contains ``text``."""
+    import pytest
+    from fmpy.fmi1 import FMICallException
+    with pytest.raises(FMICallException):
+        f.fmu.doStep(t, h)
+    errors = [m for s, m in f.messages if s == 3]
+    assert errors and text in errors[-1], errors[-1:]

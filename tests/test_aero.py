@@ -99,3 +99,22 @@ def test_beta_slope_is_least_squares_through_origin_over_five_degrees(aero, fase
     for k, row in ((1, "CY"), (3, "Cl"), (5, "Cn")):
         expected = np.linalg.lstsq(b[:, None], data[ia, sel, k], rcond=None)[0][0]
         assert K(aero, row, "beta", 7 * DEG) == pytest.approx(expected, rel=1e-12)
+
+
+def test_coefficients_equal_the_matrix_times_the_regressor(aero):
+    """AeroModel.coefficients (one product per interval, Horner in alpha) against matrix(alpha) @ z at
+    random alphas (inside and beyond the table, on breakpoints) and regressors, real and complex."""
+    rng = np.random.default_rng(11)
+    bp = np.asarray(aero.spline.breakpoints)
+    alphas = np.concatenate([rng.uniform(bp[0] - 0.1, bp[-1] + 0.1, 300), bp])
+    for a in alphas:
+        z = np.concatenate(([1.0], rng.normal(scale=0.3, size=10)))
+        want = aero.matrix(a) @ z
+        got = np.array(aero.coefficients(float(a), list(z)))
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-14 * np.abs(aero.matrix(a)).sum(axis=1).max())
+    a, hstep = 0.05, 1e-30
+    z = [1.0, 0.02, 0.01, -0.03, 0.0, -0.05, 0.01, -0.01, 0.0, 0.0, 0.02]
+    got = aero.coefficients(complex(a, hstep), z)
+    slope = np.array([c.imag for c in got]) / hstep
+    fd = (aero.matrix(a + 1e-7) @ z - aero.matrix(a - 1e-7) @ z) / 2e-7
+    assert np.allclose(slope, fd, rtol=1e-6, atol=1e-8)

@@ -15,7 +15,7 @@ import scipy.linalg
 
 from design.fdi_filter_bank import (ZOH_MAX_NORM, ZOH_TOLERANCE, FilterBank, taylor_plan, taylor_truncation_bound,
                                     zoh_flow)
-from fmu_test_support import ARTIFACTS, SingleFmu, built_fmus
+from fmu_test_support import ARTIFACTS, SingleFmu, assert_step_fails_naming, built_fmus
 
 
 def _expm_flow(A, w, c):
@@ -266,20 +266,14 @@ def test_fdi_fmu_nominal_actuators_reproduce_the_plant_and_the_design_stepper():
 
 
 def test_fdi_fmu_nan_input_discards_the_step_naming_the_input():
-    from fmpy.fmi1 import FMICallException
     f = _fdi_fmu()
     try:
         f.initialize()
         f.fmu.doStep(0.0, 0.01)
         f.set(q=math.nan)
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        errors = [m for s, m in f.messages if s == 3]
-        assert errors and "input q" in errors[-1] and "nan" in errors[-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "input q: nan")
         f.set(q=0.0, thrust_cmd=math.inf)
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        assert "input thrust_cmd" in [m for s, m in f.messages if s == 3][-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "input thrust_cmd")
         f.set(thrust_cmd=0.0)
         f.fmu.doStep(0.01, 0.01)
     finally:

@@ -11,7 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from fmu_test_support import ARTIFACTS, SingleFmu, built_fmus
+from fmu_test_support import ARTIFACTS, SingleFmu, assert_step_fails_naming, built_fmus
 
 
 @pytest.fixture(scope="module")
@@ -160,29 +160,19 @@ def test_aircraft_outputs_read_in_any_order_or_mixed_with_inputs_agree(fmu_dir):
 
 
 def test_aircraft_fmu_nan_input_fails_the_step_naming_the_input(fmu_dir):
-    from fmpy.fmi1 import FMICallException
     f = SingleFmu(_path(fmu_dir, "aircraft"))
     try:
         f.initialize()
         f.fmu.doStep(0.0, 0.01)
         f.set(elevator_cmd=math.nan)
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        errors = [m for s, m in f.messages if s == 3]
-        assert errors and "input elevator_cmd" in errors[-1] and "nan" in errors[-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "input elevator_cmd: nan")
         f.set(elevator_cmd=0.0, **{"fault.thrust.effectiveness": 1.5})
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        assert "fault.thrust.effectiveness" in [m for s, m in f.messages if s == 3][-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "fault.thrust.effectiveness")
         # two non-finite inputs: the first declared is named; once both are finite again the step runs
         f.set(**{"fault.thrust.effectiveness": 1.0}, rudder_cmd=-math.inf, thrust_cmd=math.nan)
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        assert "input thrust_cmd" in [m for s, m in f.messages if s == 3][-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "input thrust_cmd")
         f.set(thrust_cmd=10.0)
-        with pytest.raises(FMICallException):
-            f.fmu.doStep(0.01, 0.01)
-        assert "input rudder_cmd" in [m for s, m in f.messages if s == 3][-1]
+        assert_step_fails_naming(f, 0.01, 0.01, "input rudder_cmd")
         f.set(rudder_cmd=0.0)
         f.fmu.doStep(0.01, 0.01)
     finally:
@@ -257,6 +247,31 @@ def test_hinf_fmu_equals_the_design_packages_controller_evaluator(fmu_dir):
         assert worst < 1e-12
     finally:
         f.close()
+
+
+def test_hinf_fmu_results_do_not_depend_on_when_the_outputs_are_read(fmu_dir):
+    """The controller computes its next state with its output when the output is read before a step,
+    and alone otherwise: reading at every point or only at every third gives the same numbers to the bit."""
+    import json
+    art = json.load(open(os.path.join(ARTIFACTS, "hinf_controller.json")))
+    rng = np.random.default_rng(5)
+    inputs = [np.array(art["input_offsets"]) + rng.normal(scale=0.02, size=len(art["inputs"])) for _ in range(60)]
+    runs = []
+    for every in (1, 3):
+        f = SingleFmu(_path(fmu_dir, "hinf_controller"), name=f"read_every_{every}")
+        try:
+            f.initialize()
+            seen = {}
+            for k, u in enumerate(inputs):
+                f.set(**dict(zip(art["inputs"], u)))
+                if k % every == 0:
+                    seen[k] = f.get(art["outputs"])
+                f.fmu.doStep(k * 0.01, 0.01)
+            runs.append(seen)
+        finally:
+            f.close()
+    assert all(runs[0][k] == y for k, y in runs[1].items())
+    assert np.ptp(np.array(list(runs[0].values())), axis=0).max() > 1e-6      # the outputs do move
 
 
 def test_gain_scheduled_fmu_applies_the_design_packages_check_gains(fmu_dir):

@@ -113,6 +113,7 @@ class _Instance:
         self.component = self.fmu.component
         self._do_step = self.fmu.dll.fmi2DoStep     # argument types declared by fmpy
         self.real_inputs = self.bool_inputs = None  # _InputBlock, set by the master's plan
+        self.input_blocks = ()                      # those of the two that exist
         self.readers = []                           # _OutputBlock per type read at each point
         self.cost = 0.0
 
@@ -133,10 +134,8 @@ class _Instance:
 
     def flush_inputs(self):
         """Set the inputs that changed since they were last set (at most one call per type)."""
-        if self.real_inputs is not None:
-            self.real_inputs.flush()
-        if self.bool_inputs is not None:
-            self.bool_inputs.flush()
+        for block in self.input_blocks:
+            block.flush()
 
     def do_step(self, t, h):
         status = self._do_step(self.component, t, h, 1)
@@ -159,10 +158,11 @@ class _InputBlock:
         self.index = {n: j for j, n in enumerate(self.names)}
         self.n = len(self.names)
         self.vrs = [inst.vars[n].valueReference for n in self.names]
-        self.vr_type = fmi2ValueReference
         self.value_type = fmi2Real if kind == "Real" else fmi2Boolean
         self.all_vrs = (fmi2ValueReference * self.n)(*self.vrs)
         self.all_values = (self.value_type * self.n)()
+        self.some_vrs = (fmi2ValueReference * self.n)()      # the first k entries: the k that changed
+        self.some_values = (self.value_type * self.n)()
         self.call_name = "fmi2SetReal" if kind == "Real" else "fmi2SetBoolean"
         self.call = inst.fmu.dll.fmi2SetReal if kind == "Real" else inst.fmu.dll.fmi2SetBoolean
         self.component = inst.component
@@ -179,8 +179,9 @@ class _InputBlock:
             status = self.call(self.component, self.all_vrs, self.n, self.all_values)
         elif changed:
             k = len(changed)
-            status = self.call(self.component, (self.vr_type * k)(*[self.vrs[j] for j in changed]), k,
-                               (self.value_type * k)(*[pending[j] for j in changed]))
+            self.some_vrs[:k] = [self.vrs[j] for j in changed]
+            self.some_values[:k] = [pending[j] for j in changed]
+            status = self.call(self.component, self.some_vrs, k, self.some_values)
         else:
             status = 0
         if status > 1:
@@ -407,6 +408,7 @@ class Master:
                     inst.real_inputs = block
                 else:
                     inst.bool_inputs = block
+            inst.input_blocks = tuple(b for b in (inst.real_inputs, inst.bool_inputs) if b is not None)
         # outputs read at each point: connected or logged
         for name in self.plan.order:
             inst = instances[name]

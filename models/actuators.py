@@ -89,9 +89,16 @@ class ActuatorBank:
         calls it at every stage; :meth:`derivatives` wraps it for arrays).
         Clipping keeps NaN as NaN, as numpy's minimum/maximum do.
         """
+        return self.rates_toward(state, self.saturated(command))
+
+    def rates_toward(self, state, target):
+        """:meth:`rates` for a command already clipped to the position limits (``saturated(command)``).
+
+        An integrator that holds the command over a step clips it once and
+        calls this at every stage.
+        """
         out = []
-        for d, c, (lim, rl, bw) in zip(state, command, self._constants):
-            c = lim if c > lim else (-lim if c < -lim else c)
+        for d, c, (_, rl, bw) in zip(state, target, self._constants):
             rate = bw * (c - d)
             out.append(rl if rate > rl else (-rl if rate < -rl else rate))
         return out

@@ -171,7 +171,7 @@ class AircraftPlant:
             max_thrust = self.max_thrust(x)
         elif not (math.isfinite(max_thrust) and max_thrust >= 0.0):
             raise PlantInputError(f"max_thrust: must be finite and >= 0, got {max_thrust!r} N")
-        return np.array(self._f(x, u[0], u[1:], held, float(max_thrust)))
+        return np.array(self._f(x, u[0], self.actuators.saturated(u[1:]), held, float(max_thrust)))
 
     def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1):
         """Advance the state by ``dt`` with ``substeps`` classical RK4 steps.
@@ -214,7 +214,7 @@ class AircraftPlant:
         h2, h6 = 0.5 * h, h / 6.0
         f = self._f
         saturated = self.actuators.saturated
-        T_cmd, u_surf = u[0], u[1:]
+        T_cmd, u_surf = u[0], saturated(u[1:])          # held: clipped to the position limits once
         for _ in range(int(substeps)):
             k1 = f(x, T_cmd, u_surf, held, T_max)
             k2 = f([a + h2 * b for a, b in zip(x, k1)], T_cmd, u_surf, held, T_max)
@@ -230,10 +230,10 @@ class AircraftPlant:
 
     def _f(self, x, T_cmd, u_surf, held, T_max):
         """dx/dt, list (19,), from x (list 19), the thrust command (N), the surface commands
-        (list 6, rad), a HeldFaults and the max thrust (N)."""
+        clipped to the position limits (list 6, rad), a HeldFaults and the max thrust (N)."""
         act = [x[_T]] + x[_SURF]
         dx = self.rigid_body.rates(x, act if held.is_identity else held.apply(act))
-        dx += self.actuators.rates(x[_SURF], u_surf)
+        dx += self.actuators.rates_toward(x[_SURF], u_surf)
         dx.append(self.engine.derivative(x[_T], T_cmd, T_max))
         for ch in held.stuck_channels:          # a stuck actuator holds its state
             dx[_T if ch == 0 else _N_RIGID + ch - 1] = 0.0

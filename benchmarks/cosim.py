@@ -1,7 +1,7 @@
 """Co-simulation benchmark: real-time factor through the FMUs and against python-control's nlsys loop.
 
     PYTHONPATH=. .venv/bin/python benchmarks/cosim.py [--scenario harness/scenarios/default.toml]
-                                                      [--stop-time 120] [--fmus build/fmus] [--repeat 3]
+                                                      [--stop-time 120] [--fmus build/fmus] [--repeat 5]
 
 Prints, for the scenario (default: the library's default fault scenario at 100 Hz):
 
@@ -160,7 +160,7 @@ def main(argv=None):
     p.add_argument("--scenario", default=os.path.join(REPO, "harness", "scenarios", "default.toml"))
     p.add_argument("--stop-time", type=float, default=None, help="s (default: the scenario's)")
     p.add_argument("--fmus", default=os.path.join(REPO, "build", "fmus"))
-    p.add_argument("--repeat", type=int, default=3, help="harness runs; the fastest is reported (default 3)")
+    p.add_argument("--repeat", type=int, default=5, help="harness runs; the fastest is reported (default 5)")
     p.add_argument("--no-python-control", action="store_true")
     args = p.parse_args(argv)
     sc = load_scenario(args.scenario)

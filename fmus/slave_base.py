@@ -115,11 +115,13 @@ class SlaveConfigurationError(ValueError):
 class VectorOutput:
     """Outputs computed together by one function, cached until :meth:`invalidate`.
 
-    ``compute()`` returns a list (Python floats or bools); ``getter(i)`` is the
-    getter of entry ``i`` for :meth:`ProjectSlave.add_real`. When every value
-    reference of a get call belongs to one VectorOutput, the slave answers it
-    with one ``compute`` (if needed) and one indexing pass instead of one
-    getter call per variable.
+    ``compute()`` returns a list whose entries already have their variables'
+    types (Python floats for Real outputs, bools for Boolean ones: they are
+    handed to pythonfmu unconverted); ``getter(i)`` is the getter of entry
+    ``i`` for :meth:`ProjectSlave.add_real`. When every value reference of a
+    get call belongs to one VectorOutput, the slave answers it with one
+    ``compute`` (if needed) and one indexing pass instead of one getter call
+    per variable.
     """
 
     def __init__(self, compute):
@@ -139,14 +141,14 @@ class VectorOutput:
     def getter(self, i):
         return VectorItem(self, i)
 
-    def reader(self, indices, convert):
-        """Callable () -> [convert(values()[i]) for i in indices]."""
+    def reader(self, indices):
+        """Callable () -> [values()[i] for i in indices]."""
         indices = list(indices)
         if len(indices) == 1:
             i = indices[0]
-            return lambda: [convert(self.values()[i])]
+            return lambda: [self.values()[i]]
         pick = itemgetter(*indices)
-        return lambda: list(map(convert, pick(self.values())))
+        return lambda: list(pick(self.values()))
 
 
 class VectorItem:
@@ -310,7 +312,7 @@ class ProjectSlave(Fmi2Slave):
             getters = self._accessors(vrs, cls, "get")
             vectors = {id(g.vector): g.vector for g in getters if isinstance(g, VectorItem)}
             if len(vectors) == 1 and all(isinstance(g, VectorItem) for g in getters):
-                read = next(iter(vectors.values())).reader([g.index for g in getters], convert)
+                read = next(iter(vectors.values())).reader([g.index for g in getters])
             else:
                 def read():
                     return [convert(g()) for g in getters]

@@ -43,6 +43,7 @@ the run; everything logged up to the last complete point is kept, and
 and the last message that FMU logged.
 """
 import time
+from ctypes import c_double, c_size_t, c_void_p
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -99,6 +100,22 @@ class FmiCallError(RuntimeError):
         self.status = status
 
 
+def _c_function(inst, name):
+    """The FMU's C function ``name`` for the stepping loop, called with ctypes arguments only.
+
+    A function object of its own (``dll[name]``, not fmpy's, whose declared
+    argument types stay as they are) without declared argument types: the
+    loop passes ready-made ctypes objects, which spares ctypes converting
+    every argument at every call (about 1 us per call with an array).
+    Returns the fmi2Status as an int.
+    """
+    from ctypes import c_int
+    f = inst.fmu.dll[name]
+    f.argtypes = None
+    f.restype = c_int
+    return f
+
+
 class _Instance:
     """One FMU instance: fmpy's FMU2Slave for the set-up, its C functions for the stepping loop."""
 
@@ -110,8 +127,9 @@ class _Instance:
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        self.component = self.fmu.component
-        self._do_step = self.fmu.dll.fmi2DoStep     # argument types declared by fmpy
+        self.component = c_void_p(self.fmu.component)
+        self._do_step = _c_function(self, "fmi2DoStep")
+        self._h = c_double(0.0)
         self.real_inputs = self.bool_inputs = None  # _InputBlock, set by the master's plan
         self.input_blocks = ()                      # those of the two that exist
         self.readers = []                           # _OutputBlock per type read at each point
@@ -138,7 +156,9 @@ class _Instance:
             block.flush()
 
     def do_step(self, t, h):
-        status = self._do_step(self.component, t, h, 1)
+        if h != self._h.value:
+            self._h = c_double(h)
+        status = self._do_step(self.component, c_double(t), self._h, 1)
         if status > 1:
             raise FmiCallError("fmi2DoStep", status)
 
@@ -164,8 +184,9 @@ class _InputBlock:
         self.some_vrs = (fmi2ValueReference * self.n)()      # the first k entries: the k that changed
         self.some_values = (self.value_type * self.n)()
         self.call_name = "fmi2SetReal" if kind == "Real" else "fmi2SetBoolean"
-        self.call = inst.fmu.dll.fmi2SetReal if kind == "Real" else inst.fmu.dll.fmi2SetBoolean
+        self.call = _c_function(inst, self.call_name)
         self.component = inst.component
+        self.c_n = c_size_t(self.n)
         self.pending = [None] * self.n
         self.sent = [None] * self.n
 
@@ -176,12 +197,12 @@ class _InputBlock:
         changed = [j for j in range(self.n) if pending[j] is not None and pending[j] != sent[j]]
         if len(changed) == self.n:
             self.all_values[:] = pending
-            status = self.call(self.component, self.all_vrs, self.n, self.all_values)
+            status = self.call(self.component, self.all_vrs, self.c_n, self.all_values)
         elif changed:
             k = len(changed)
             self.some_vrs[:k] = [self.vrs[j] for j in changed]
             self.some_values[:k] = [pending[j] for j in changed]
-            status = self.call(self.component, self.some_vrs, k, self.some_values)
+            status = self.call(self.component, self.some_vrs, c_size_t(k), self.some_values)
         else:
             status = 0
         if status > 1:
@@ -204,13 +225,14 @@ class _OutputBlock:
         self.vr = (fmi2ValueReference * self.n)(*[inst.vars[n].valueReference for n in self.names])
         self.values = ((fmi2Real if kind == "Real" else fmi2Boolean) * self.n)()
         self.call_name = "fmi2GetReal" if kind == "Real" else "fmi2GetBoolean"
-        self.call = inst.fmu.dll.fmi2GetReal if kind == "Real" else inst.fmu.dll.fmi2GetBoolean
+        self.call = _c_function(inst, self.call_name)
         self.component = inst.component
+        self.c_n = c_size_t(self.n)
         self.pushes = []        # (destination _InputBlock, first, stop, getter of the source values)
         self.log = []
 
     def read_and_push(self):
-        status = self.call(self.component, self.vr, self.n, self.values)
+        status = self.call(self.component, self.vr, self.c_n, self.values)
         if status > 1:
             raise FmiCallError(self.call_name, status)
         values = self.values[:]

@@ -200,6 +200,14 @@ class AircraftPlant:
         PlantInputError
             Bad input (named), or the state turned non-finite during the step.
         """
+        return np.array(self.step_rk4_values(x, commands, faults, dt, substeps))
+
+    def step_rk4_values(self, x, commands, faults=None, dt=0.01, substeps=1):
+        """:meth:`step_rk4` returning a list of 19 floats (no array built; a list ``x`` is not converted).
+
+        For a caller that keeps the state as a list between steps (the
+        aircraft FMU); arguments, checks and errors as :meth:`step_rk4`.
+        """
         x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
         u = self._checked_values(commands, N_COMMANDS, "commands", COMMAND_NAMES)
         held = self._held_faults(faults)
@@ -226,7 +234,7 @@ class AircraftPlant:
             for i, v in enumerate(x):
                 if not math.isfinite(v):
                     raise PlantInputError(f"state[{STATE_NAMES[i]}]: became {v!r} during the step")
-        return np.array(x)
+        return x
 
     def _f(self, x, T_cmd, u_surf, held, T_max):
         """dx/dt, list (19,), from x (list 19), the thrust command (N), the surface commands
@@ -287,14 +295,20 @@ class AircraftPlant:
     # ------------------------------------------------------------------ checks
     @staticmethod
     def _checked_values(v, n, what, names):
-        """``v`` as a list of n Python floats; PlantInputError naming the entry if unusable."""
-        try:
-            arr = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise PlantInputError(f"{what}: must be {n} numbers ({', '.join(names)})") from None
-        if arr.shape != (n,):
-            raise PlantInputError(f"{what}: shape {arr.shape} must be ({n},) ({', '.join(names)})")
-        values = arr.tolist()
+        """``v`` as a list of n Python floats; PlantInputError naming the entry if unusable.
+
+        A list of n Python floats is used as it is (no copy: callers do not modify it).
+        """
+        if type(v) is list and len(v) == n and all(type(e) is float for e in v):
+            values = v
+        else:
+            try:
+                arr = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise PlantInputError(f"{what}: must be {n} numbers ({', '.join(names)})") from None
+            if arr.shape != (n,):
+                raise PlantInputError(f"{what}: shape {arr.shape} must be ({n},) ({', '.join(names)})")
+            values = arr.tolist()
         if not math.isfinite(sum(values)):      # finite entries only overflow the sum: look at each
             for i, value in enumerate(values):
                 if not math.isfinite(value):

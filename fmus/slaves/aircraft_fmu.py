@@ -1,9 +1,10 @@
 """FMU slave: the nonlinear aircraft (6-DOF rigid body, surface actuators, engine, actuator faults).
 
 Wraps :class:`models.plant.AircraftPlant`. Each ``do_step(t, h)`` calls
-``AircraftPlant.step_rk4(x, commands, faults, h, substeps)``: ``substeps``
-classical RK4 steps with the commands, the fault inputs and the
-full-throttle thrust held over the communication step (zero-order hold).
+``AircraftPlant.step_rk4_values(x, commands, faults, h, substeps)``
+(``step_rk4`` on lists): ``substeps`` classical RK4 steps with the commands,
+the fault inputs and the full-throttle thrust held over the communication
+step (zero-order hold).
 
 Variables (SI units)
 --------------------
@@ -81,7 +82,7 @@ class AircraftFmu(Fmi2Slave):
         x0 = np.asarray(config["initial_state"], dtype=float)
         self.substeps = int(config.get("substeps", 1))
         self.x0 = [float(v) for v in x0]
-        self.x = x0.copy()
+        self.x = [float(v) for v in x0]      # the state, a list (AircraftPlant.step_rk4_values)
         self.commands = [float(v) for v in self.plant.hold_commands(x0)]
         self.fault_values = {f: [1.0 if f == "effectiveness" else 0.0] * len(CHANNELS) for f in FAULT_FIELDS}
         self.stuck = [False] * len(CHANNELS)
@@ -186,7 +187,7 @@ class AircraftFmu(Fmi2Slave):
     def exit_initialization_mode(self):
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail_setup(f"substeps: must be an integer >= 1, got {self.substeps!r}")
-        self.x = np.asarray(self.x0, dtype=float)
+        self.x = [float(v) for v in self.x0]
         try:
             self.plant.hold_commands(self.x)          # finite, V > 0 (names the entry)
             self.plant.actuators.check_state(self.x[12:18], "x0 position")
@@ -207,7 +208,7 @@ class AircraftFmu(Fmi2Slave):
             self.log_error(f"{_fault_input_message(err)} (at t = {current_time:.6g} s)")
             return False
         try:
-            self.x = self.plant.step_rk4(self.x, self.commands, faults, step_size, self.substeps)
+            self.x = self.plant.step_rk4_values(self.x, self.commands, faults, step_size, self.substeps)
         except PlantInputError as err:
             self._failed = True
             self.log_error(f"step at t = {current_time:.6g} s: {err}")

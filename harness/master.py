@@ -103,14 +103,18 @@ class FmiCallError(RuntimeError):
 def _c_function(inst, name):
     """The FMU's C function ``name`` for the stepping loop, called with ctypes arguments only.
 
-    A function object of its own (``dll[name]``, not fmpy's, whose declared
-    argument types stay as they are) without declared argument types: the
-    loop passes ready-made ctypes objects, which spares ctypes converting
-    every argument at every call (about 1 us per call with an array).
-    Returns the fmi2Status as an int.
+    A function object of its own, from the FMU's library opened a second time
+    as a ``ctypes.PyDLL`` (fmpy's functions and their declared argument types
+    stay as they are), without declared argument types: the loop passes
+    ready-made ctypes objects, which spares ctypes converting every argument
+    at every call (about 1 us per call with an array), and a PyDLL function
+    keeps the interpreter lock during the call (the FMUs here run Python and
+    take the lock straight back). Returns the fmi2Status as an int.
     """
-    from ctypes import c_int
-    f = inst.fmu.dll[name]
+    from ctypes import PyDLL, c_int
+    if inst.loop_library is None:
+        inst.loop_library = PyDLL(inst.fmu.dll._name)
+    f = inst.loop_library[name]
     f.argtypes = None
     f.restype = c_int
     return f
@@ -128,6 +132,7 @@ class _Instance:
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         self.component = c_void_p(self.fmu.component)
+        self.loop_library = None
         self._do_step = _c_function(self, "fmi2DoStep")
         self._h = c_double(0.0)
         self.real_inputs = self.bool_inputs = None  # _InputBlock, set by the master's plan

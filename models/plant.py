@@ -295,12 +295,16 @@ class AircraftPlant:
     # ------------------------------------------------------------------ checks
     @staticmethod
     def _checked_values(v, n, what, names):
-        """``v`` as a list of n Python floats; PlantInputError naming the entry if unusable.
+        """``v`` as a list of n Python numbers; PlantInputError naming the entry if unusable.
 
-        A list of n Python floats is used as it is (no copy: callers do not modify it).
+        A list of n numbers is used as it is (no copy: callers do not modify it).
         """
-        if type(v) is list and len(v) == n and all(type(e) is float for e in v):
+        if type(v) is list and len(v) == n:
             values = v
+            try:
+                finite = math.isfinite(sum(values))      # TypeError: an entry is not a real number
+            except TypeError:
+                raise PlantInputError(f"{what}: must be {n} numbers ({', '.join(names)})") from None
         else:
             try:
                 arr = np.asarray(v, dtype=float)
@@ -309,7 +313,8 @@ class AircraftPlant:
             if arr.shape != (n,):
                 raise PlantInputError(f"{what}: shape {arr.shape} must be ({n},) ({', '.join(names)})")
             values = arr.tolist()
-        if not math.isfinite(sum(values)):      # finite entries only overflow the sum: look at each
+            finite = math.isfinite(sum(values))
+        if not finite:      # finite entries only overflow the sum: look at each
             for i, value in enumerate(values):
                 if not math.isfinite(value):
                     raise PlantInputError(f"{what}[{names[i]}]: {value!r} is not finite")

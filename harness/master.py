@@ -108,8 +108,10 @@ def _c_function(inst, name):
     stay as they are), without declared argument types: the loop passes
     ready-made ctypes objects, which spares ctypes converting every argument
     at every call (about 1 us per call with an array), and a PyDLL function
-    keeps the interpreter lock during the call (the FMUs here run Python and
-    take the lock straight back). Returns the fmi2Status as an int.
+    keeps the interpreter lock during the call: a pythonfmu FMU, which runs
+    in this interpreter, then does not have to take it back, and the master
+    runs no other Python thread that could want it meanwhile. Returns the
+    fmi2Status as an int.
     """
     from ctypes import PyDLL, c_int
     if inst.loop_library is None:

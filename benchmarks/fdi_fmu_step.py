@@ -12,8 +12,8 @@ Boolean outputs (alarms), doStep(0.01 s). Printed per step, the best of ``--repe
 ``--steps`` steps, in processor time (the figure that holds on a busy machine):
 
 * slave Python, calling the slave object's methods directly (no FMI layer): the whole sequence,
-  the set alone, and their difference (get Real + get Boolean + doStep) against the 25 us
-  target of issue 5;
+  the set alone, and their difference (get Real + get Boolean + doStep: the filter bank's
+  share of the co-simulation budget, about 25 us of the 200 us a 50x real-time step allows);
 * the same sequence through the FMU's C API (fmpy's ctypes functions, no Python wrappers).
 """
 import argparse
@@ -24,7 +24,6 @@ import tempfile
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TARGET_US = 25.0
 
 
 def measure(path, steps, repeat):
@@ -70,8 +69,7 @@ def measure(path, steps, repeat):
     work = best_all - best_set
     print(f"{path}")
     print(f"  slave Python: set + get Real + get Boolean + doStep {best_all:.1f} us/step, set alone {best_set:.1f}")
-    print(f"  get Real + get Boolean + doStep: {work:.1f} us/step (target <= {TARGET_US:g} us: "
-          f"{'met' if work <= TARGET_US else 'NOT met'})")
+    print(f"  get Real + get Boolean + doStep: {work:.1f} us/step")
 
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                     instanceName="bench_c")

@@ -187,7 +187,6 @@ class ProjectSlave(Fmi2Slave):
         self.project_code_warnings = []
         self._accessor_cache = {}
         self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
-        self._last_real_read = (None, None)     # (value references, reader) of the last get_real
 
     # ------------------------------------------------------------------ variables
     def add_real(self, name, causality, unit, description, getter, setter=None, start=None,
@@ -322,12 +321,7 @@ class ProjectSlave(Fmi2Slave):
         return read
 
     def get_real(self, vrs):
-        last = self._last_real_read            # (the master's repeated call, first)
-        if last[0] == vrs:
-            return last[1]()
-        read = self._reader(vrs, Real, float)
-        self._last_real_read = (list(vrs), read)
-        return read()
+        return self._reader(vrs, Real, float)()
 
     def get_boolean(self, vrs):
         return self._reader(vrs, Boolean, bool)()

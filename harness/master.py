@@ -34,14 +34,19 @@ FMU exactly the inputs a master setting all of them would.
 Cost: the stepping loop makes at most one set, one get (per type) and one
 ``fmi2DoStep`` call per instance per point, through the FMU's C functions
 directly (fmpy's wrappers around them are used for the set-up only); the
-logged values are kept as the lists read and assembled into the time series
-at the end. :attr:`Result.step_cost` gives each instance's share.
+logged values are kept as the tuples read and assembled into the time series
+at the end; the objects that exist when the loop starts are frozen for the
+garbage collector (``gc.freeze``) until it ends, so the collections the
+loop's allocations trigger do not walk the whole heap (measured over the
+default scenario: 95-164 ms of collections in a 2.3-3 s run before, 17 ms
+after). :attr:`Result.step_cost` gives each instance's share.
 
 A failure (an FMU returning fmi2Discard/Error/Fatal, an exception) stops
 the run; everything logged up to the last complete point is kept, and
 :attr:`Result.failure` says which FMU failed, in which call, at what time,
 and the last message that FMU logged.
 """
+import gc
 import time
 from ctypes import c_double, c_size_t, c_void_p
 from dataclasses import dataclass, field
@@ -220,8 +225,8 @@ class _InputBlock:
 class _OutputBlock:
     """Outputs of one type of one instance, read with one ``fmi2GetReal`` / ``fmi2GetBoolean`` call.
 
-    Every list :meth:`read` returns is also appended to ``log`` (the time
-    series is assembled from it after the run).
+    Every tuple of values read is also appended to ``log`` (the time series
+    is assembled from it after the run).
     """
 
     def __init__(self, inst, names, kind):
@@ -242,7 +247,7 @@ class _OutputBlock:
         status = self.call(self.component, self.vr, self.c_n, self.values)
         if status > 1:
             raise FmiCallError(self.call_name, status)
-        values = self.values[:]
+        values = tuple(self.values)         # a tuple of numbers: the garbage collector skips it
         self.log.append(values)
         for block, first, stop, pick in self.pushes:
             block.pending[first:stop] = pick(values)
@@ -330,6 +335,7 @@ class Master:
         current = None
         setup_time = wall = cpu = 0.0
         t_loop = cpu_loop = None
+        froze = False
         t = self.t0
         try:
             for name in self.plan.order:
@@ -355,6 +361,11 @@ class Master:
             h, n_steps, sources = self.h, self.n_steps, self.sources
             clock = time.perf_counter
             setup_time = clock() - t_setup
+            # What exists now is not garbage: the collections the loop triggers skip it
+            # (unless the host froze objects itself: then its choice stands).
+            froze = gc.get_freeze_count() == 0
+            if froze:
+                gc.freeze()
             cpu_loop = time.process_time()
             t_loop = clock()
             for k in range(n_steps + 1):
@@ -395,6 +406,8 @@ class Master:
             detail = msg or f"{type(err).__name__}: {err}"
             failure = f"{current}: {stage} at t = {t:.6g} s failed: {detail}"
         finally:
+            if froze:
+                gc.unfreeze()
             for inst in instances.values():
                 try:
                     inst.fmu.terminate()

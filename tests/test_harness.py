@@ -177,8 +177,11 @@ def test_library_scenario_runs_through_the_fmus(name, fmu_dir, tmp_path):
     assert np.array_equal(truth, expected)
     if name == "nominal":
         assert not data[:, [i for i, c in enumerate(columns) if c.startswith("alarm.")]].any()
-    for key in ("thresholds", "wall_time_s", "realtime_factor"):
+    for key in ("thresholds", "wall_time_s", "realtime_factor", "cpu_time_s", "cpu_realtime_factor"):
         assert key in summary
+    assert summary["cpu_time_s"] > 0 and summary["cpu_realtime_factor"] > 0
+    import gc
+    assert gc.get_freeze_count() == 0               # the loop's garbage-collector freeze is undone
     assert os.path.isfile(os.path.join(tmp_path, "flight.png")) and os.path.isfile(os.path.join(tmp_path, "residuals.png"))
 
 
@@ -198,7 +201,9 @@ def test_a_run_failing_midway_keeps_what_it_logged_and_says_why(fmu_dir, tmp_pat
             values["gamma_ref"] = math.nan
         return values
     unzip = {inst: extract_once(w.fmus[inst]) for inst in w.fmus}
+    import gc
     result = Master(w, plan, mds, 0.01, 200, 0.0, sources).run(unzip)
+    assert gc.get_freeze_count() == 0           # the loop's garbage-collector freeze is undone on failure too
     assert result.failure is not None
     assert result.failure.startswith("controller: fmi2DoStep at t = 0.5 s failed")
     assert "input gamma_ref" in result.failure

@@ -54,7 +54,7 @@ def main():
     t0 = time.perf_counter()
     points = trim_locus(model, speeds, altitudes, thrust_limit="none", progress=False)
     t_locus = time.perf_counter() - t0
-    print(f"derivative evaluation (12 states): {t_deriv * 1e6:8.1f} us")
+    print(f"derivative evaluation (12 states): {t_deriv * 1e6:8.1f} us   (target <= 50 us)")
     print(f"plant step_rk4 (dt 0.01 s, 1 substep): {t_step * 1e6:6.1f} us")
     print(f"plant output_values / outputs (dict): {t_out * 1e6:6.1f} / {t_outd * 1e6:.1f} us")
     print(f"plant step_rk4 + output_values along a trajectory: {t_pair * 1e6:6.1f} us per communication step")

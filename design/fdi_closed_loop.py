@@ -714,6 +714,7 @@ def add_fdi_sim_parser(subparsers):
 def run_fdi_sim_command(args):
     """Body of ``python -m design fdi-sim`` (raises ValueError subclasses with one-line messages)."""
     import json
+    from design.json_files import read_json
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     from design import fdi_model as fm
@@ -725,13 +726,7 @@ def run_fdi_sim_command(args):
     os.makedirs(out, exist_ok=True)
 
     def read(path, what):
-        try:
-            with open(path) as fh:
-                return json.load(fh)
-        except OSError as err:
-            raise ClosedLoopError(f"{what} {path}: cannot read: {err.strerror}") from None
-        except json.JSONDecodeError as err:
-            raise ClosedLoopError(f"{what} {path}: not valid JSON: {str(err).splitlines()[0]}") from None
+        return read_json(path, ClosedLoopError, what)
 
     def write(name, obj):
         path = os.path.join(out, name)

@@ -85,10 +85,11 @@ every step takes the affine form; the series would need K = 9 products.
 """
 import bisect
 import functools
-import json
 import math
 
 import numpy as np
+
+from design.json_files import read_json
 
 #: Default truncation tolerance of the zero-order-hold series, relative to the step's increment (see above).
 ZOH_TOLERANCE = 1e-15
@@ -521,11 +522,4 @@ def filter_bank_rhs(bank, rho, w, y, u):
 
 def load_filter_bank(path):
     """Read a filter bank JSON file and return a :class:`FilterBank`."""
-    try:
-        with open(path) as fh:
-            d = json.load(fh)
-    except OSError as err:
-        raise FilterBankFileError(f"{path}: cannot read: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise FilterBankFileError(f"{path}: not valid JSON: {str(err).splitlines()[0]}") from None
-    return FilterBank(d)
+    return FilterBank(read_json(path, FilterBankFileError))

@@ -91,7 +91,6 @@ Fault signals: v = (delivered - commanded-actuator-state), i.e. for a loss of
 effectiveness k on a channel with actuator output u_a, v = -k u_a (rad for the
 elevator, N for thrust); see :mod:`models.faults`.
 """
-import bisect
 import math
 from dataclasses import dataclass
 
@@ -202,10 +201,8 @@ class SchedulingFunction:
         self.mass = float(mass)
         self.S = float(S)
         self._k = self.S / self.mass
-        spline = aero.spline
+        spline = self._spline = aero.spline
         entries = [row * len(REGRESSORS) + col for col in (_ONE, _DE) for row in (_CX, _CZ, _CM)]
-        self._breakpoints = [float(b) for b in spline.breakpoints]
-        self._last_piece = len(self._breakpoints) - 2
         # per interval: ((a, b, c, d) of CX_one, CZ_one, Cm_one, CX_de, CZ_de, Cm_de)
         self._pieces = [tuple(tuple(float(v) for v in piece[:, e]) for e in entries)
                         for piece in np.asarray(spline.coefficients, float)]
@@ -234,10 +231,7 @@ class SchedulingFunction:
 
     def _body_coefficients(self, alpha):
         """(CX_one, CZ_one, Cm_one, CX_de, CZ_de, Cm_de) at real alpha (rad): the six K entries, plain Python."""
-        bp = self._breakpoints
-        i = bisect.bisect_right(bp, alpha) - 1
-        i = 0 if i < 0 else (self._last_piece if i > self._last_piece else i)
-        h = alpha - bp[i]
+        i, h = self._spline.locate(alpha)
         return [((a * h + b) * h + c) * h + d for a, b, c, d in self._pieces[i]]
 
     def values(self, V, alpha, theta, h):

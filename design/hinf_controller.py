@@ -531,15 +531,8 @@ class LTIController:
 
 def load_controller(path):
     """Read an ``lti-controller`` JSON artifact and return an :class:`LTIController`."""
-    import json
-    try:
-        with open(path) as fh:
-            d = json.load(fh)
-    except OSError as err:
-        raise ControllerFileError(f"{path}: cannot read: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise ControllerFileError(f"{path}: not valid JSON: {str(err).splitlines()[0]}") from None
-    return LTIController(d)
+    from design.json_files import read_json
+    return LTIController(read_json(path, ControllerFileError))
 
 
 # ---------------------------------------------------------------------- one call

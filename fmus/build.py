@@ -101,7 +101,7 @@ FMU_SPECS = (
             artifacts=(("polytopic.json", "polytopic.json"),),
             description="gain-scheduled (GS-dsc) state feedback of the polytopic design"),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
-            design_modules=("fdi_filter_bank.py", "fdi_model.py", "fdi_closed_loop.py"),
+            design_modules=("fdi_filter_bank.py", "fdi_model.py", "json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
 )

@@ -152,4 +152,3 @@ class Engine:
         if cmd < 0.0:
             cmd = 0.0
         return (cmd - thrust) * self._inv_tau
-

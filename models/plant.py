@@ -215,7 +215,7 @@ class AircraftPlant:
             raise PlantInputError(f"dt: must be a finite positive number, got {dt!r} s")
         if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
             raise PlantInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
-        T_max = max(0.0, self.propulsion.max_thrust(x[0], density(x[9])))      # as max_thrust(x)
+        T_max = self.max_thrust(x)
         h = float(dt) / int(substeps)
         # Plain-float arithmetic, in the order numpy took it: x + (h / 2) k1, ...,
         # x + (h / 6) (((k1 + 2 k2) + 2 k3) + k4).

@@ -199,13 +199,13 @@ class Propulsion:
             (message names 'thrust' and gives both numbers).
         """
         _check_flight(V, rho)
+        n_full, T_max = self._full_throttle(V, rho)
+        T_min = self._min_thrust(V, rho)
         if clip:
-            T = min(max(T, self._min_thrust(V, rho)), self._full_throttle(V, rho)[1])
+            T = min(max(T, T_min), T_max)
         if not math.isfinite(T):
             raise PropulsionError(f"thrust: {T!r} N is not finite")
-        n_full, T_max = self._full_throttle(V, rho)
         P_full = self._p_full
-        T_min = self._min_thrust(V, rho)
         if T > T_max:
             raise PropulsionError(
                 f"thrust: {T:.6g} N exceeds max_thrust {T_max:.6g} N at V = {V:.6g} m/s, rho = {rho:.6g} kg/m^3")

@@ -53,9 +53,9 @@ def harness_run(scenario, fmu_dir, repeat=1):
 def python_control_loop(scenario):
     """The same loop from python-control nlsys blocks (dt = step); returns (wall s, t, V, residuals)."""
     import control
-    from design.fdi_closed_loop import FILTER_INPUT_SIGNALS, _ZOHFilterBank, load_bank
-    from design.fdi_model import SchedulingFunction
-    from design.hinf_controller import load_controller
+    from design.closed_loop.simulation import FILTER_INPUT_SIGNALS, _ZOHFilterBank, load_bank
+    from design.fdi.model import SchedulingFunction
+    from design.control.hinf import load_controller
     from harness.run import reference_function, trim_scenario
     from models.plant import COMMAND_NAMES, OUTPUT_NAMES, STATE_NAMES
     art = os.path.join(REPO, "build", "design")

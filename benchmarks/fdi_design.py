@@ -5,7 +5,7 @@ Run from the repository root:
     PYTHONPATH=. .venv/bin/python benchmarks/fdi_design.py [--max-parameters 9] [--repeat 1]
 
 For N = 1..9 scheduling parameters (2..512 vertices) it generates a random
-solvable affine LPV model (design.fdi_examples.random_solvable_model: 7
+solvable affine LPV model (design.fdi.examples.random_solvable_model: 7
 states, 4 outputs, 2 inputs, 2 faults, one of them with a parameter-dependent
 direction, so a bank of two filters of orders 5 and 4) and times the whole
 bank design (subspaces, LMI of Eq. 16 with cvxpy/CLARABEL at every vertex,
@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from design import fdi_geometric as fg
-from design.fdi_examples import random_solvable_model
+from design.fdi import geometric as fg
+from design.fdi.examples import random_solvable_model
 
 TARGET_N, TARGET_S = 9, 30.0
 

@@ -13,9 +13,9 @@ import timeit
 
 import numpy as np
 
-from design.linearize import jacobians
-from design.locus import PAPER_SPEED_RANGE, trim_locus
-from design.trim import trim
+from design.flight.linearize import jacobians
+from design.flight.locus import PAPER_SPEED_RANGE, trim_locus
+from design.flight.trim import trim
 from models.aircraft_data import load_aircraft
 from models.plant import AircraftPlant
 from models.rigid_body import RigidBodyModel

@@ -25,13 +25,13 @@ import time
 
 import numpy as np
 
-from design.aircraft_lpv import longitudinal_matrices, transformation
-from design.gs_synthesis import synthesize_gain_scheduled
-from design.nugap import nugap
-from design.polytope import DescriptorLPV, SchedulingParameter, descriptor_polytope
-from design.polytopic_design import build_design
-from design.polytopic_maps import compute_maps, full_state_realisation, map_grid
-from design.stability_derivatives import DEFAULT_REGIONS, faser_derivatives, faser_model
+from design.polytopic.aircraft_lpv import longitudinal_matrices, transformation
+from design.polytopic.synthesis import synthesize_gain_scheduled
+from design.numerics.nugap import nugap
+from design.polytopic.polytope import DescriptorLPV, SchedulingParameter, descriptor_polytope
+from design.polytopic.design import build_design
+from design.polytopic.maps import compute_maps, full_state_realisation, map_grid
+from design.flight.stability_derivatives import DEFAULT_REGIONS, faser_derivatives, faser_model
 from models.atmosphere import density
 
 

@@ -1,4 +1,4 @@
-"""Benchmark of the quasi-LPV designs (design.qlpv): design time for 10x10, 20x20 and 40x40 grids.
+"""Benchmark of the quasi-LPV designs (design.qlpv.methods): design time for 10x10, 20x20 and 40x40 grids.
 
 Run from the repository root:
 
@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from design import qlpv
-from design.lyapunov import common_lyapunov
-from design.qlpv_grid import longitudinal_grid, parse_grid_spec
+from design.qlpv import methods as qlpv
+from design.numerics.lyapunov import common_lyapunov
+from design.qlpv.grid import longitudinal_grid, parse_grid_spec
 from models.aircraft_data import load_aircraft
 from models.rigid_body import RigidBodyModel
 
@@ -57,7 +57,7 @@ def main(argv=None):
                   f"{s.get('A_p_unstable', '-'):>12}{target}")
     g = longitudinal_grid(model, 10, 10)
     (mask, res), t_els = timed(lambda: qlpv.extended_stability_mask(g))
-    print(f"extended-stability simulations 10x10 (design.extended_stability): {t_els:.1f} s, "
+    print(f"extended-stability simulations 10x10 (design.flight.extended_stability): {t_els:.1f} s, "
           f"{int(mask.sum())}/{g.n_points} stable")
     q = qlpv.shin_model(g)
     lyap, t_lyap = timed(lambda: common_lyapunov(q.A))

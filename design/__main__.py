@@ -35,7 +35,7 @@ def _model(args):
 
 def _finite(name):
     """argparse type: a finite float, its error prefixed with ``name``."""
-    from design.cli_types import finite_number
+    from design.common.cli_types import finite_number
 
     def parse(text):
         try:
@@ -57,7 +57,7 @@ def _add_condition(p):
 
 
 def cmd_trim(args):
-    from design.trim import trim
+    from design.flight.trim import trim
     point = trim(_model(args), args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
     if args.json:
         print(json.dumps(point.as_dict()))
@@ -69,8 +69,8 @@ def cmd_trim(args):
 
 
 def cmd_linearize(args):
-    from design.linearize import linearization_record
-    from design.trim import trim
+    from design.flight.linearize import linearization_record
+    from design.flight.trim import trim
     model = _model(args)
     point = trim(model, args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
     record = linearization_record(model, point)
@@ -85,7 +85,7 @@ def cmd_linearize(args):
 
 
 def _run_locus(args):
-    from design.locus import locus_artifact, trim_locus
+    from design.flight.locus import locus_artifact, trim_locus
     model = _model(args)
     speeds = np.linspace(args.speed_min, args.speed_max, args.n_speeds)
     points = trim_locus(model, speeds, args.altitudes, args.gamma, thrust_limit="none")
@@ -99,7 +99,7 @@ def _write_json(path, obj):
 
 
 def cmd_locus(args):
-    from design.locus import summarize_locus
+    from design.flight.locus import summarize_locus
     _, _, artifact = _run_locus(args)
     _write_json(args.output, artifact)
     print(json.dumps(summarize_locus(artifact["points"])))
@@ -107,9 +107,9 @@ def cmd_locus(args):
 
 
 def cmd_demo(args):
-    from design.locus import summarize_locus
-    from design.modes import format_mode_table, mode_table_rows
-    from design.plots import plot_aero_coefficients, plot_root_loci, plot_trim_locus
+    from design.flight.locus import summarize_locus
+    from design.flight.modes import format_mode_table, mode_table_rows
+    from design.flight.plots import plot_aero_coefficients, plot_root_loci, plot_trim_locus
     model, speeds, artifact = _run_locus(args)
     out = args.output_dir
     _write_json(os.path.join(out, "design", f"{model.data.name}_locus.json"), artifact)
@@ -123,7 +123,7 @@ def cmd_demo(args):
     plots = os.path.join(out, "plots")
     files = plot_aero_coefficients(model.aero, plots) + plot_trim_locus(points, plots) + plot_root_loci(points, plots)
     print(f"wrote {os.path.join(out, 'design', model.data.name + '_locus.json')} and {len(files)} plots in {plots}")
-    from design.extended_stability import demo_extended_stability
+    from design.flight.extended_stability import demo_extended_stability
     _, stab_files, line = demo_extended_stability(model, out, altitude=args.altitudes[0])
     print(line)
 
@@ -141,7 +141,7 @@ def _grid_spec(text):
 
 
 def cmd_stability(args):
-    from design.extended_stability import extended_stability, summarize_stability, write_stability_outputs
+    from design.flight.extended_stability import extended_stability, summarize_stability, write_stability_outputs
     result = extended_stability(
         _model(args), altitude=args.altitude, grid=args.grid, n_equilibria=args.n_equilibria,
         epsilon=args.epsilon, t_final=args.t_final, settle_time=args.settle_time,
@@ -153,7 +153,7 @@ def cmd_stability(args):
 
 
 def _add_grid(p):
-    from design.locus import PAPER_SPEED_RANGE
+    from design.flight.locus import PAPER_SPEED_RANGE
     p.add_argument("--aircraft", default="faser")
     p.add_argument("--inertia-set", default=None)
     p.add_argument("--speed-min", type=_finite("speed-min"), default=PAPER_SPEED_RANGE[0], help="m/s")
@@ -164,7 +164,7 @@ def _add_grid(p):
 
 
 def build_parser():
-    from design.cli_types import OneLineErrorParser
+    from design.common.cli_types import OneLineErrorParser
     parser = OneLineErrorParser(prog="python -m design", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("trim", help="trim one flight condition")
@@ -195,17 +195,17 @@ def build_parser():
     p.add_argument("-o", "--output", required=True, help="result path (JSON)")
     p.add_argument("--plot-dir", default=None, help="write extended_stability.png here")
     p.set_defaults(func=cmd_stability)
-    from design.fdi_geometric import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
+    from design.fdi.cli import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
     add_fdi_parser(sub)
-    from design.fdi_model import add_fdi_model_parser   # fdi-model --aircraft faser -o MODEL.json
+    from design.fdi.model import add_fdi_model_parser   # fdi-model --aircraft faser -o MODEL.json
     add_fdi_model_parser(sub)
-    from design.hinf_controller import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
+    from design.closed_loop.hinf_command import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
     add_hinf_parser(sub)
-    from design.fdi_closed_loop import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
+    from design.closed_loop.simulation import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
     add_fdi_sim_parser(sub)
-    from design.polytopic_cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
+    from design.polytopic.cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
     add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
-    from design.qlpv import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json
+    from design.qlpv.methods import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json
     add_qlpv_parser(sub)
     return parser
 

@@ -1,7 +1,16 @@
-"""FMI 2.0 co-simulation FMUs of the aircraft, its controllers, the FDI filter bank and a fault injector.
+"""FMI co-simulation FMUs of the aircraft, its controllers, the FDI filter bank and a fault injector.
 
-Built with pythonfmu from the design artifacts: ``python -m fmus build -o build/fmus``.
-Slave scripts live in ``fmus/slaves/`` (one unique module and class name per FMU);
-:mod:`fmus.slave_base` completes their model descriptions; :mod:`fmus.build` stages,
-packs, normalises and validates them.
+``python -m fmus build -o build/fmus`` (:mod:`fmus.build`) builds every FMU of
+:data:`fmus.components.FMU_SPECS` from the design artifacts with a backend:
+
+==================  ==========================================================
+``components.py``   what is built, whatever the backend: specs, the design
+                    artifacts each FMU needs, the aircraft FMU's configuration
+``packaging.py``    reproducible archive, hashes, fmpy validation
+``pythonfmu/``      the pythonfmu backend (Python slaves, FMI 2.0)
+``build.py``        picks the backend, builds, validates, writes the manifest
+==================  ==========================================================
+
+A native (C) backend gets its own folder beside ``pythonfmu/``.
+May import: ``models``, ``design``; never ``harness``.
 """

@@ -33,8 +33,8 @@ def cmd_validate(args):
 
 
 def build_parser():
-    from fmus.build import DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS
-    from design.cli_types import OneLineErrorParser
+    from fmus.components import DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS
+    from design.common.cli_types import OneLineErrorParser
     parser = OneLineErrorParser(prog="python -m fmus", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build the FMUs from the design artifacts")

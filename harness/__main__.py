@@ -67,7 +67,7 @@ def cmd_hosts(args):
 
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
-    from design.cli_types import OneLineErrorParser
+    from design.common.cli_types import OneLineErrorParser
     parser = OneLineErrorParser(prog="python -m harness", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")

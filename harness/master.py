@@ -323,7 +323,7 @@ class Master:
         Parameters
         ----------
         unzip_dirs : dict, instance -> folder of the extracted FMU
-        progress : design.progress.ProgressBar or None
+        progress : design.common.progress.ProgressBar or None
         """
         t_setup = time.perf_counter()
         cb = self._make_callbacks()

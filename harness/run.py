@@ -61,8 +61,8 @@ class RunFailed(RuntimeError):
 
 def trim_scenario(scenario):
     """(AircraftPlant, TrimPoint, initial state dict, hold-command dict, measured outputs at trim)."""
-    from design.trim import TrimError, trim
-    from fmus.build import initial_state_from_trim
+    from design.flight.trim import TrimError, trim
+    from fmus.components import initial_state_from_trim
     from models.aircraft_data import load_aircraft
     from models.plant import COMMAND_NAMES, STATE_NAMES, AircraftPlant
     from models.rigid_body import RigidBodyModel
@@ -102,7 +102,8 @@ def reference_function(scenario, trim_outputs):
 
 def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built)."""
-    from fmus.build import FMU_SPECS, build_fmus
+    from fmus.components import FMU_SPECS
+    from fmus.build import build_fmus
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "fdi": "fdi_filter_bank"}
@@ -161,7 +162,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         The run stopped early (files written with what was logged).
     """
     from fmpy import read_model_description
-    from design.progress import ProgressBar
+    from design.common.progress import ProgressBar
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if scenario.controller == "gain_scheduled" and scenario.commands:

@@ -77,7 +77,7 @@ class CommandSpec:
             return 0.0
         if self.shape == "step":
             return self.amplitude
-        phase = ((t - self.start) % self.period) / self.period     # as design.fdi_closed_loop.Scenario
+        phase = ((t - self.start) % self.period) / self.period     # as design.closed_loop.simulation.Scenario
         return self.amplitude if phase < 0.5 else -self.amplitude
 
 

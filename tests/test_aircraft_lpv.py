@@ -12,13 +12,13 @@ import os
 import numpy as np
 import pytest
 
-from design.aircraft_lpv import (dimensional_longitudinal, lateral_matrices, longitudinal_matrices, lpv_system,
+from design.polytopic.aircraft_lpv import (dimensional_longitudinal, lateral_matrices, longitudinal_matrices, lpv_system,
                                  transformed_lpv_system)
-from design.linearize import jacobians, lateral, longitudinal
-from design.polytope import Theorem1AssumptionError, check_assumptions
-from design.stability_derivatives import (B747_FILE, DEFAULT_REGIONS, FT, FlightRegion, RegionError, b747_derivatives,
+from design.flight.linearize import jacobians, lateral, longitudinal
+from design.polytopic.polytope import Theorem1AssumptionError, check_assumptions
+from design.flight.stability_derivatives import (B747_FILE, DEFAULT_REGIONS, FT, FlightRegion, RegionError, b747_derivatives,
                                           check_region, faser_derivatives, load_b747_raw)
-from design.trim import trim
+from design.flight.trim import trim
 from models.atmosphere import density
 
 SHARED_B747 = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "b747", "b747_heffley_jewell.json")

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from design import extended_stability as es
+from design.flight import extended_stability as es
 from design.__main__ import main
-from design.trim import trim
+from design.flight.trim import trim
 from models.aircraft_data import load_aircraft
 from models.atmosphere import density
 from models.rigid_body import IDX, RigidBodyModel

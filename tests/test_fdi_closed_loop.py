@@ -4,9 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from design.fdi_closed_loop import (ClosedLoopError, Scenario, detection_report, expm_small, minimum_fault_floors,
+from design.closed_loop.simulation import (ClosedLoopError, Scenario, detection_report, expm_small, minimum_fault_floors,
                                     simulate_closed_loop, thresholds_from_run, validation_scenario)
-from design.fdi_model import LPVPlant, build_fdi_model
+from design.fdi.model import LPVPlant, build_fdi_model
 from models.faults import TimedFault
 from models.plant import AircraftPlant
 
@@ -18,9 +18,9 @@ SCENARIO = Scenario("test", 60.0, 0.01, (5.0, 35.0, 0.05, 20.0), (8.0, 3.0),
 
 @pytest.fixture(scope="module")
 def setup(faser_data):
-    from design.affine_lpv import validate_model_dict
-    from design.fdi_geometric import bank_to_dict, design_filter_bank
-    from design.hinf_controller import design_hinf_controller
+    from design.fdi.affine_lpv import validate_model_dict
+    from design.fdi.geometric import bank_to_dict, design_filter_bank
+    from design.control.hinf import design_hinf_controller
     plant = AircraftPlant(faser_data)
     model = build_fdi_model(plant.rigid_body, 25.0, 100.0)
     ref = model.reference

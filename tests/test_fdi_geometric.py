@@ -2,7 +2,7 @@
 
 Truths used here do not come from the code under test: hand derivations of
 the paper's Appendix A example, random models built with a known W*/S* in
-hidden coordinates (design.fdi_examples.random_solvable_model), simulation of
+hidden coordinates (design.fdi.examples.random_solvable_model), simulation of
 plant + filters with scipy solve_ivp at tight tolerances, eigenvalues.
 """
 import json
@@ -13,14 +13,14 @@ import sys
 import numpy as np
 import pytest
 
-from design import fdi_geometric as fg
-from design import subspaces as ss
+from design.fdi import geometric as fg
+from design.fdi import subspaces as ss
 from design.__main__ import main as design_main
-from design.affine_lpv import ModelFileError, affine_eval, box_vertices, validate_model_dict
-from design.fdi_examples import (APPENDIX_MODEL_PATH, PRINTED_D0, appendix_model, box_trajectory,
+from design.fdi.affine_lpv import ModelFileError, affine_eval, box_vertices, validate_model_dict
+from design.fdi.examples import (APPENDIX_MODEL_PATH, PRINTED_D0, appendix_model, box_trajectory,
                                  paper_gain_filters, printed_appendix_filters, random_solvable_model,
                                  simulate_open_loop, smooth_signal)
-from design.fdi_filter_bank import FilterBank, FilterBankFileError, filter_bank_rhs
+from design.fdi.filter_bank import FilterBank, FilterBankFileError, filter_bank_rhs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 E = np.eye(3)

@@ -1,4 +1,4 @@
-"""The affine LPV FDI model of FASER (design.fdi_model) against its definition and the nonlinear equations."""
+"""The affine LPV FDI model of FASER (design.fdi.model) against its definition and the nonlinear equations."""
 import json
 import math
 import subprocess
@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from design.affine_lpv import validate_model_dict
-from design.fdi_model import (FAULTS, INPUTS, N_PARAMETERS, PARAMETERS, STATES, Envelope, FDIModelError, LPVPlant,
+from design.fdi.affine_lpv import validate_model_dict
+from design.fdi.model import (FAULTS, INPUTS, N_PARAMETERS, PARAMETERS, STATES, Envelope, FDIModelError, LPVPlant,
                               SchedulingFunction, approximation_report, build_fdi_model, pulse_comparison)
 from models.aero import REGRESSORS
 from models.atmosphere import density
@@ -111,7 +111,7 @@ def test_fault_directions(model):
 def test_isolation_needs_the_elevator_drag_approximation(model):
     """With the exact elevator column (independent V, alpha, q parts) Proposition 4 fails; with the model's
     L_el both filters exist."""
-    from design.fdi_geometric import IsolationError, check_isolation
+    from design.fdi.geometric import IsolationError, check_isolation
     d = model.to_dict()
     check_isolation(validate_model_dict(d))
     exact = json.loads(json.dumps(d))
@@ -153,7 +153,7 @@ def test_elevator_pulse_matches_the_nonlinear_plant(model, plant):
     assert np.all(err[:4] <= 2e-3 * np.maximum(swing[:4], 1e-9) + 1e-5)
     assert err[4] < 0.05                                   # h, m
     # the Jacobian (LTI) model at trim is much worse on the same pulse (context for the LPV model)
-    from design.linearize import jacobians
+    from design.flight.linearize import jacobians
     from models.rigid_body import IDX
     ref = model.reference
     A, B = jacobians(plant.rigid_body, ref.x, ref.u)
@@ -211,7 +211,7 @@ def test_cli_writes_a_valid_model_file(tmp_path):
 def test_output_choice_v_and_alpha_are_needed_for_isolation(model):
     """The justification of the measured outputs: with (V, alpha, q) both filters exist, without alpha
     or without V they do not (all five are measured, as in the paper; rho needs V, alpha, theta, h)."""
-    from design.fdi_geometric import IsolationError, check_isolation
+    from design.fdi.geometric import IsolationError, check_isolation
     d = model.to_dict()
 
     def with_outputs(names):

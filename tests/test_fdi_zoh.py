@@ -1,8 +1,8 @@
-"""Exact zero-order-hold stepping of the FDI filter bank (design.fdi_filter_bank) and the FDI FMU built on it.
+"""Exact zero-order-hold stepping of the FDI filter bank (design.fdi.filter_bank) and the FDI FMU built on it.
 
 Truth here does not come from the code under test: scipy.linalg.expm of the augmented matrix
 [[A, c], [0, 0]], the exact tail of the exponential series in rational arithmetic, the full
-66-entry aerodynamic matrix, design.fdi_closed_loop's matrix-exponential stepper, and the plant's
+66-entry aerodynamic matrix, design.closed_loop.simulation's matrix-exponential stepper, and the plant's
 own RK4 of the actuators.
 """
 import math
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from design.fdi_filter_bank import (ZOH_MAX_NORM, ZOH_TOLERANCE, FilterBank, taylor_plan, taylor_truncation_bound,
+from design.fdi.filter_bank import (ZOH_MAX_NORM, ZOH_TOLERANCE, FilterBank, taylor_plan, taylor_truncation_bound,
                                     zoh_flow)
 from fmu_test_support import ARTIFACTS, SingleFmu, assert_step_fails_naming, built_fmus
 
@@ -125,10 +125,10 @@ def test_bank_zoh_step_equals_scipy_expm(rho_scale, dt, affine):
 
 def test_faser_bank_step_equals_scipy_and_the_design_stepper():
     """The designed FASER bank over its parameter box: the affine form at dt = 0.01 s, within 1e-14
-    (relative to |w|) of scipy, and of design.fdi_closed_loop's matrix-exponential stepper
+    (relative to |w|) of scipy, and of design.closed_loop.simulation's matrix-exponential stepper
     within that stepper's own error (about 1e-13 relative)."""
-    from design.fdi_closed_loop import _ZOHFilterBank
-    from design.fdi_filter_bank import load_filter_bank
+    from design.closed_loop.simulation import _ZOHFilterBank
+    from design.fdi.filter_bank import load_filter_bank
     built_fmus()                                  # designs the artifacts if they are missing
     bank = load_filter_bank(os.path.join(ARTIFACTS, "fdi_filters.json"))
     ref = _ZOHFilterBank(bank)
@@ -156,7 +156,7 @@ def test_residuals_as_one_product_equal_the_evaluator():
 def test_scheduling_equals_the_full_aerodynamic_matrix_to_the_bit(faser_data):
     """rho from the six needed K entries equals the formula on the full 66-entry aero.matrix,
     at random angles, at breakpoints and outside the tables (extrapolated end cubics)."""
-    from design.fdi_model import FDIModelError, SchedulingFunction
+    from design.fdi.model import FDIModelError, SchedulingFunction
     from models.aero import build_aero_model
     from models.atmosphere import AtmosphereRangeError, density
     from models.rigid_body import GRAVITY
@@ -184,15 +184,15 @@ def test_scheduling_equals_the_full_aerodynamic_matrix_to_the_bit(faser_data):
 
 # ---------------------------------------------------------------------- the FMU
 def _fdi_fmu():
-    from fmus.build import spec_by_key
+    from fmus.components import spec_by_key
     return SingleFmu(os.path.join(built_fmus(), spec_by_key("fdi_filter_bank").model_identifier + ".fmu"))
 
 
 def _plant_run(n_steps):
     """Aircraft plant (no fault) with elevator and thrust command steps that hit the rate limit and
     the thrust ceiling: per step the FDI inputs (measured signals and commands) as dicts."""
-    from design.trim import trim
-    from fmus.build import initial_state_from_trim
+    from design.flight.trim import trim
+    from fmus.components import initial_state_from_trim
     from models.aircraft_data import load_aircraft
     from models.plant import COMMAND_NAMES, AircraftPlant
     from models.rigid_body import RigidBodyModel
@@ -235,12 +235,12 @@ def test_fdi_fmu_nominal_actuators_reproduce_the_plant_and_the_design_stepper():
     """No fault, commands that saturate the elevator rate and the thrust: the FMU's nominal actuator
     model (use_commands = true) gives residuals identical to the bit to those from the measured
     actuator outputs (use_commands = false), so it equals the plant's RK4; both equal an offline
-    replay with design.fdi_closed_loop's matrix-exponential stepper, FilterBank.derivatives and
+    replay with design.closed_loop.simulation's matrix-exponential stepper, FilterBank.derivatives and
     the scheduling function; rho outputs and alarms are consistent with them."""
     import json
-    from design.fdi_closed_loop import _ZOHFilterBank
-    from design.fdi_filter_bank import load_filter_bank
-    from design.fdi_model import SchedulingFunction
+    from design.closed_loop.simulation import _ZOHFilterBank
+    from design.fdi.filter_bank import load_filter_bank
+    from design.fdi.model import SchedulingFunction
     rows = _plant_run(120)
     thresholds = {"threshold.elevator": 1e-7, "threshold.thrust": 1e-4}
     nominal, rho_names = _drive(rows, True, thresholds)

@@ -20,20 +20,20 @@ def fmu_dir():
 
 
 def _path(fmu_dir, spec_key):
-    from fmus.build import spec_by_key
+    from fmus.components import spec_by_key
     return os.path.join(fmu_dir, spec_by_key(spec_key).model_identifier + ".fmu")
 
 
 def test_every_fmu_passes_fmpy_validation(fmu_dir):
     from fmpy.validation import validate_fmu
-    from fmus.build import FMU_SPECS
+    from fmus.components import FMU_SPECS
     for spec in FMU_SPECS:
         path = _path(fmu_dir, spec.key)
         assert validate_fmu(path) == [], spec.key
 
 
 def test_script_and_class_names_are_unique():
-    from fmus.build import FMU_SPECS
+    from fmus.components import FMU_SPECS
     scripts = [s.script for s in FMU_SPECS]
     classes = [s.model_identifier for s in FMU_SPECS]
     assert len(set(scripts)) == len(scripts) and len(set(classes)) == len(classes)
@@ -42,7 +42,7 @@ def test_script_and_class_names_are_unique():
 def test_model_descriptions_are_complete(fmu_dir):
     """Every variable has a description, causality and variability; Reals have units that are
     defined; parameters and inputs have start values; every output is an initial unknown."""
-    from fmus.build import FMU_SPECS
+    from fmus.components import FMU_SPECS
     for spec in FMU_SPECS:
         with zipfile.ZipFile(_path(fmu_dir, spec.key)) as z:
             root = ET.fromstring(z.read("modelDescription.xml"))
@@ -84,8 +84,8 @@ def test_fmus_carry_the_project_code_they_import(fmu_dir):
     with zipfile.ZipFile(_path(fmu_dir, "fdi_filter_bank")) as z:
         names = set(z.namelist())
         manifest = json.loads(z.read("resources/project_code.json"))
-    for f in ("resources/models/plant.py", "resources/models/data/faser.json", "resources/fmus/slave_base.py",
-              "resources/design/fdi_filter_bank.py", "resources/design/fdi_model.py",
+    for f in ("resources/models/plant.py", "resources/models/data/faser.json", "resources/fmus/pythonfmu/slave_base.py",
+              "resources/design/fdi/filter_bank.py", "resources/design/fdi/model.py",
               "resources/artifacts/fdi_filters.json", "resources/pythonfmu/fmi2slave.py",
               "resources/requirements.txt", "resources/fdi_filter_bank_fmu.py"):
         assert f in names, f
@@ -93,8 +93,8 @@ def test_fmus_carry_the_project_code_they_import(fmu_dir):
 
 
 def _trim_state():
-    from fmus.build import initial_state_from_trim
-    from design.trim import trim
+    from fmus.components import initial_state_from_trim
+    from design.flight.trim import trim
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     from models.rigid_body import RigidBodyModel
@@ -224,9 +224,9 @@ def test_fault_injector_rejects_a_bad_slot_naming_the_parameter(fmu_dir):
 
 
 def test_hinf_fmu_equals_the_design_packages_controller_evaluator(fmu_dir):
-    """The FMU (fmus.lti) against design.hinf_controller.LTIController, written independently."""
+    """The FMU (fmus.pythonfmu.lti) against design.control.hinf.LTIController, written independently."""
     import json
-    from design.hinf_controller import LTIController
+    from design.control.hinf import LTIController
     art = json.load(open(os.path.join(ARTIFACTS, "hinf_controller.json")))
     ref = LTIController(art)
     f = SingleFmu(_path(fmu_dir, "hinf_controller"))
@@ -275,7 +275,7 @@ def test_hinf_fmu_results_do_not_depend_on_when_the_outputs_are_read(fmu_dir):
 
 
 def test_gain_scheduled_fmu_applies_the_design_packages_check_gains(fmu_dir):
-    """At the artifact's check points (gains computed by design.gs_synthesis), the FMU's commands
+    """At the artifact's check points (gains computed by design.polytopic.synthesis), the FMU's commands
     equal trim - F x for a state perturbation x, in both axes."""
     import json
     art = json.load(open(os.path.join(ARTIFACTS, "polytopic.json")))
@@ -321,13 +321,13 @@ for i in range(6):
     f.fmu.freeInstance()
     del f
     gc.collect()
-import fmus.slave_base as sb
+import fmus.pythonfmu.slave_base as sb
 print(len(sb._COMPENSATED_FATALS))
 """
 
 
 def test_fatal_setup_then_free_does_not_corrupt_the_host(fmu_dir):
-    """pythonfmu 0.7.0 releases the slave twice after an exception (see fmus.slave_base.pin_before_fatal).
+    """pythonfmu 0.7.0 releases the slave twice after an exception (see fmus.pythonfmu.slave_base.pin_before_fatal).
 
     Six fatal initialisations, each followed by fmi2FreeInstance and a full
     garbage collection, in a fresh process: it must exit normally (before the

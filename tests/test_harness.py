@@ -214,8 +214,8 @@ def test_a_run_failing_midway_keeps_what_it_logged_and_says_why(fmu_dir, tmp_pat
 def test_fmu_closed_loop_matches_the_python_loop(fmu_dir, tmp_path):
     """The elevator fault scenario (shortened) through the FMUs against the same loop written
     directly in Python with the models and design packages (AircraftPlant.step_rk4,
-    design.hinf_controller.LTIController, FaultSchedule), same step, same ordering."""
-    from design.hinf_controller import load_controller
+    design.control.hinf.LTIController, FaultSchedule), same step, same ordering."""
+    from design.control.hinf import load_controller
     from harness.report import read_timeseries
     from harness.run import reference_function, run_scenario, trim_scenario
     from harness.scenario import parse_scenario
@@ -253,10 +253,10 @@ def test_fmu_closed_loop_matches_the_python_loop(fmu_dir, tmp_path):
 
 def test_fmu_closed_loop_matches_design_fdi_closed_loop(fmu_dir, tmp_path):
     """The full loop (aircraft, H-infinity controller, FDI filter bank, both faults) through the FMUs
-    against design.fdi_closed_loop.simulate_closed_loop (the design package's own loop, same step):
+    against design.closed_loop.simulation.simulate_closed_loop (the design package's own loop, same step):
     every logged signal, the commands and both residuals agree to 1e-6."""
-    from design.fdi_closed_loop import Scenario as PyScenario, load_bank, simulate_closed_loop
-    from design.fdi_model import SchedulingFunction
+    from design.closed_loop.simulation import Scenario as PyScenario, load_bank, simulate_closed_loop
+    from design.fdi.model import SchedulingFunction
     from harness.report import read_timeseries
     from harness.run import run_scenario
     from harness.scenario import parse_scenario

@@ -1,4 +1,4 @@
-"""The LTI H-infinity gamma / speed controller (design.hinf_controller)."""
+"""The LTI H-infinity gamma / speed controller (design.control.hinf)."""
 import json
 import subprocess
 import sys
@@ -7,8 +7,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from design.hinf_controller import (CONTROLLER_KEYS, HinfRankError, LTIController, check_regularity,
-                                    design_hinf_controller, design_plant, generalized_plant, nonlinear_step_check)
+from design.control.hinf import (CONTROLLER_KEYS, HinfRankError, LTIController, check_regularity,
+                                    design_hinf_controller, design_plant, generalized_plant)
+from design.closed_loop.hinf_command import nonlinear_step_check
 from models.plant import AircraftPlant
 
 
@@ -48,7 +49,7 @@ def test_margins_and_loss_of_effectiveness_tolerance(design):
     # the mu statement checked directly: both inputs scaled by (1 - k) at once stays stable for k < tol,
     # and the loop is not stable for an absurd gain (the check can fail)
     G, K = design["G"], design["K"]
-    from design.hinf_controller import closed_loop
+    from design.control.hinf import closed_loop
     import control as ct
     for k in (0.5, 0.8 * tol):
         for scale in ((1 - k, 1 - k), (1 - k, 1.0), (1.0, 1 - k), (1 + k, 1 + k)):
@@ -88,7 +89,7 @@ def test_nonlinear_closed_loop_tracks(design, faser_data):
 
 
 def test_rank_guard(faser):
-    from design.trim import trim
+    from design.flight.trim import trim
     G = design_plant(faser, trim(faser, 25.0, 100.0))
     P, nm, nc = generalized_plant(G)
     check_regularity(P, nm, nc)                       # the design problem passes
@@ -103,7 +104,7 @@ def test_rank_guard(faser):
 def test_rank_deficient_d12_raises_without_hanging(tmp_path):
     """Through the full synthesis path, in a subprocess with a timeout (a hang would fail, not block)."""
     code = textwrap.dedent("""
-        from design.hinf_controller import HinfRankError, design_hinf_controller
+        from design.control.hinf import HinfRankError, design_hinf_controller
         from models.aircraft_data import load_aircraft
         from models.rigid_body import RigidBodyModel
         try:

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from design.linearize import jacobians, lateral, longitudinal
-from design.locus import default_speeds
-from design.modes import lateral_modes, longitudinal_modes
-from design.trim import trim
+from design.flight.linearize import jacobians, lateral, longitudinal
+from design.flight.locus import default_speeds
+from design.flight.modes import lateral_modes, longitudinal_modes
+from design.flight.trim import trim
 
 
 def central_differences(model, x, u):

@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from design.nugap import (NuGapError, Realisation, chordal_distance, nugap, nugap_details,
+from design.numerics.nugap import (NuGapError, Realisation, chordal_distance, nugap, nugap_details,
                           stability_margin)
 
 
@@ -278,8 +278,8 @@ def test_margin_bad_gain_shape():
 
 def test_aircraft_scale_systems_against_the_frequency_grid():
     """The B747 and FASER plants (SI units, entries from 1e-4 to 2e2): coprime-factor result vs the dense grid."""
-    from design.polytopic_design import build_design
-    from design.polytopic_maps import full_state_realisation
+    from design.polytopic.design import build_design
+    from design.polytopic.maps import full_state_realisation
     for aircraft, axis, theta in (("b747", "longitudinal", (8000.0, 222.0)), ("b747", "lateral", (11000.0, 245.0)),
                                   ("faser", "longitudinal", (2000.0, 19.0))):
         d = build_design(aircraft, axis, synthesize=False)

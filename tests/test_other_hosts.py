@@ -63,7 +63,7 @@ def test_fmu_manipulation_toolbox_container(harness_case, tmp_path):
     """Renault's container runs its FMUs in parallel (Jacobi) and reads their outputs after the step,
     so an output with direct feedthrough lags one point: the filter bank's r = M w - H y shows
     r_container(t_k) = r_harness(t_k) + H (y_k - y_k-1). Everything else is identical."""
-    from design.fdi_filter_bank import FilterBank
+    from design.fdi.filter_bank import FilterBank
     from harness.closed_loop import fault_slot_parameters
     from harness.other_hosts import _compare, fmu_manipulation_toolbox_container, run_container_isolated
     fmu_dir, sc, columns, data = harness_case

@@ -26,12 +26,12 @@ import numpy as np
 import pytest
 
 from design.__main__ import main as design_main
-from design.gs_synthesis import LMIInfeasibleError, SynthesisError, synthesize_gain_scheduled
-from design.nugap import nugap, stability_margin
-from design.polytope import (DescriptorLPV, PolytopeError, SchedulingParameter, Theorem1AssumptionError,
+from design.polytopic.synthesis import LMIInfeasibleError, SynthesisError, synthesize_gain_scheduled
+from design.numerics.nugap import nugap, stability_margin
+from design.polytopic.polytope import (DescriptorLPV, PolytopeError, SchedulingParameter, Theorem1AssumptionError,
                              descriptor_polytope, vertex_weights, vertices)
-from design.polytopic_design import build_design
-from design.polytopic_maps import (compute_maps, full_state_realisation, initial_responses, map_grid,
+from design.polytopic.design import build_design
+from design.polytopic.maps import (compute_maps, full_state_realisation, initial_responses, map_grid,
                                    summarize_maps)
 
 
@@ -331,7 +331,7 @@ def test_gain_outside_the_region_is_refused(designs):
 
 def test_lpv_model_error_against_the_nonlinear_model(designs, faser):
     """The frozen-derivative LPV system equals the trimmed Jacobian at its reference only (reported, not hidden)."""
-    from design.polytopic_design import jacobian_nugaps
+    from design.polytopic.design import jacobian_nugaps
     rows = jacobian_nugaps(designs["faser", "longitudinal"], faser)
     assert rows[0]["nugap"] < 1e-8                       # the centre is the reference trim
     assert min(r["nugap"] for r in rows[1:]) > 0.01       # the corners are not

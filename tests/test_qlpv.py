@@ -1,9 +1,9 @@
-"""Quasi-LPV models of the longitudinal motion (design.qlpv, Shin Sections 3-5) against the nonlinear model.
+"""Quasi-LPV models of the longitudinal motion (design.qlpv.methods, Shin Sections 3-5) against the nonlinear model.
 
 Truths that do not come from the code under test: the direct 6-DOF equations
 (models.rigid_body) for f(x1) and the vector field, the complex-step
-Jacobians of design.linearize at the trim points, numpy eigenvalues, the
-extended-stability simulations of design.extended_stability, brute-force
+Jacobians of design.flight.linearize at the trim points, numpy eigenvalues, the
+extended-stability simulations of design.flight.extended_stability, brute-force
 nearest-neighbour search for Eq. 4, and a switching-system growth argument
 for the Lyapunov infeasibility.
 """
@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from design import qlpv
-from design.linearize import jacobians, longitudinal
-from design.lyapunov import common_lyapunov
-from design.qlpv_grid import (deviation_form, direct_derivative, f_direct, longitudinal_grid, parse_grid_spec,
+from design.qlpv import methods as qlpv
+from design.flight.linearize import jacobians, longitudinal
+from design.numerics.lyapunov import common_lyapunov
+from design.qlpv.grid import (deviation_form, direct_derivative, f_direct, longitudinal_grid, parse_grid_spec,
                               GridError)
-from design.qlpv_lp import LPInfeasibleError
+from design.qlpv.lp import LPInfeasibleError
 from models import matrix_form as mf
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -179,7 +179,7 @@ def test_shin_A_f_hurwitz_at_every_grid_point_and_certificate_rows_hold(shin20, 
     ev = np.linalg.eigvals(shin20.A)
     assert ev.real.max() < 0.0
     # The LP solution satisfies its rows (evaluated here from A_f's own characteristic polynomial).
-    from design import routh_hurwitz as rh
+    from design.numerics import routh_hurwitz as rh
     for k in np.nonzero(~shin20.is_reference)[0][::7]:
         coef = np.real(np.poly(shin20.A[k]))[1:]
         assert coef[0] >= 1.0 and coef[1] >= 1.0 and coef[2] > 0.0 and coef[3] > 0.0
@@ -266,11 +266,11 @@ def test_infeasible_lp_names_the_conflicting_groups(faser):
 
 def _lp_of(g, max_slope):
     """The LP of shin_model with the given caps (rebuilt through the public pieces)."""
-    from design import routh_hurwitz as rh
-    from design.qlpv_lp import ShinLP
+    from design.numerics import routh_hurwitz as rh
+    from design.qlpv.lp import ShinLP
     form = deviation_form(g)
     E_p, n = qlpv.particular_solution(form.f, form.x_tilde1, g.W, g.is_reference)
-    from design.qlpv_grid import f_jacobian
+    from design.qlpv.grid import f_jacobian
     for k in np.nonzero(g.is_reference)[0]:
         E_p[k] = f_jacobian(g, form, k)
     A_p = form.A.copy()
@@ -286,7 +286,7 @@ def test_infeasible_point_rows_are_named_and_really_conflict(faser):
     """A margin no polynomial of the family can meet: the diagnosis names a point and its rows; an
     independent cvxpy model of exactly those rows in (a, b, c, d) = g [1 phi] is infeasible, and irreducible."""
     import cvxpy as cp
-    from design import routh_hurwitz as rh
+    from design.numerics import routh_hurwitz as rh
     margin = 1e5
     g = longitudinal_grid(faser, 3, 3)
     with pytest.raises(LPInfeasibleError) as info:

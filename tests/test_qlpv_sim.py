@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from design import qlpv
-from design.qlpv_grid import direct_derivative, longitudinal_grid
-from design.qlpv_lateral import lateral_response_check, vector_field_check
-from design.qlpv_sim import INITIAL_STATE, MANOEUVRES, GridInterpolator, compare_responses
+from design.qlpv import methods as qlpv
+from design.qlpv.grid import direct_derivative, longitudinal_grid
+from design.qlpv.lateral import lateral_response_check, vector_field_check
+from design.qlpv.sim import INITIAL_STATE, MANOEUVRES, GridInterpolator, compare_responses
 
 
 @pytest.fixture(scope="module")

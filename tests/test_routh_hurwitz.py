@@ -7,7 +7,7 @@ form of the one misprinted Appendix C term.
 import numpy as np
 import pytest
 
-from design import routh_hurwitz as rh
+from design.numerics import routh_hurwitz as rh
 
 
 def eq46_pattern(rng):

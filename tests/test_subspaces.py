@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from design import subspaces as ss
+from design.fdi import subspaces as ss
 
 
 def projector(B):

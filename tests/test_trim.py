@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from design.locus import default_speeds
-from design.trim import RESIDUAL_TOLERANCE, TrimError, trim
+from design.flight.locus import default_speeds
+from design.flight.trim import RESIDUAL_TOLERANCE, TrimError, trim
 from models.aero import build_aero_model
 from models.rigid_body import RigidBodyModel
 

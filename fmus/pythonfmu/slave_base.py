@@ -1,0 +1,509 @@
+"""Common base of the project's pythonfmu slaves: complete model descriptions and input checks.
+
+pythonfmu 0.7.0 writes a minimal ``modelDescription.xml``: no units, no
+``InitialUnknowns``, no output dependencies, a random ``guid`` and the build
+time. :class:`ProjectSlave` fills in what FMI 2.0 asks for and what fmpy's
+validation checks, and makes the description reproducible:
+
+* every Real carries a ``unit`` and the units are declared in
+  ``UnitDefinitions`` (SI base-unit exponents);
+* ``ModelStructure/Outputs`` lists each output's direct-feedthrough inputs
+  (``dependencies=""`` for an output that depends on no input, so a master
+  can order the FMUs and find algebraic loops);
+* ``ModelStructure/InitialUnknowns`` lists every output (all are
+  ``initial="calculated"``) with the inputs and parameters it depends on;
+* ``guid`` is a name-based UUID of the description and of every resource
+  file (code and design artifacts), and ``generationDateAndTime`` is left
+  out, so the same sources give the same FMU byte for byte.
+
+A slave script derives from this class under the name ``Fmi2Slave``
+(``from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave``) and must have a
+module name and class name no other FMU uses: pythonfmu imports the script
+by its module name, and two FMUs whose scripts share a name cannot be
+loaded in one process.
+
+Error status: pythonfmu 0.7.0 turns ``do_step() -> False`` into
+``fmi2Discard`` and an exception into ``fmi2Fatal`` (the exception text is
+lost). A slave therefore logs a one-line message at ``fmi2Error`` status
+naming the input or parameter, then returns False from ``do_step``
+(the master sees ``fmi2Discard`` and the logged message); errors in the
+set-up (bad parameters) log the message and raise (``fmi2Fatal``) through
+:meth:`ProjectSlave.fail_setup`, which first pins the references pythonfmu
+0.7.0 releases twice after an exception (:func:`pin_before_fatal`); without
+that the host process crashes later in the garbage collector.
+"""
+import ctypes
+import hashlib
+import json
+import math
+import os
+import sys
+import uuid
+from operator import itemgetter
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real
+
+#: SI base-unit exponents of every unit the project's FMUs use (FMI 2.0 BaseUnit attributes).
+UNITS = {
+    "1": {},
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+}
+
+#: The project packages a slave may carry in its resources (checked against what is loaded).
+PROJECT_PACKAGES = ("models", "design", "fmus")
+MANIFEST = "project_code.json"
+_GUID_NAMESPACE = uuid.UUID("6b1d6f0e-3c55-5d38-9a7e-0d5a1a2b3c4d")
+
+CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
+             "output": Fmi2Causality.output, "local": Fmi2Causality.local}
+
+
+_KEPT_MODULE_GLOBALS = []
+_COMPENSATED_FATALS = []     # instance names whose references were compensated, for tests
+
+
+def pin_before_fatal(slave):
+    """Take one more reference to what pythonfmu 0.7.0 releases twice after an exception.
+
+    When a slave method raises, the binary's ``handle_py_exception``
+    (``PySlaveInstance.cpp``) calls ``cleanPyObject()``, which releases the
+    slave's class, the slave instance and its log queue but does not reset
+    those pointers; ``fmi2FreeInstance`` later runs ``cleanPyObject()`` again
+    and releases them a second time. The second release frees objects that
+    are still in use and the process crashes later, typically in the
+    garbage collector. Call this right before an exception leaves a slave
+    method. The extra references are taken with ``Py_IncRef`` and not stored
+    anywhere (a stored pointer would dangle once the binary has released the
+    object twice): after both releases the counts are where a normal
+    instance's are after ``fmi2FreeInstance``, and the instance is freed then.
+    """
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+    _COMPENSATED_FATALS.append(slave.instance_name)
+
+
+def keep_module_globals(namespace):
+    """Hold one more reference to a slave script's module globals; call it at the script's top level.
+
+    Works around a reference-counting bug of pythonfmu 0.7.0's FMU binary
+    (``findClass`` in ``PySlaveInstance.cpp``): at every ``fmi2Instantiate``
+    it executes the slave script again with the module's globals
+    (``PyModule_GetDict``, a *borrowed* reference) and then calls
+    ``Py_DECREF`` on that dict. Each instantiation thus drops one reference
+    the binary never took; after a few instantiations in one process the
+    module's dict is freed and the next instantiation fails
+    (``AttributeError: module has no attribute '<class>'``) or crashes. The
+    script's top level runs once per import and once per instantiation, so
+    one reference taken here per execution balances the binary's extra
+    decrement.
+    """
+    _KEPT_MODULE_GLOBALS.append(namespace)
+
+
+class SlaveConfigurationError(ValueError):
+    """A slave's resources or parameters are not usable; the message names the file or parameter."""
+
+
+class VectorOutput:
+    """Outputs computed together by one function, cached until :meth:`invalidate`.
+
+    ``compute()`` returns a list whose entries already have their variables'
+    types (Python floats for Real outputs, bools for Boolean ones: they are
+    handed to pythonfmu unconverted); ``getter(i)`` is the getter of entry
+    ``i`` for :meth:`ProjectSlave.add_real`. When every value reference of a
+    get call belongs to one VectorOutput, the slave answers it with one
+    ``compute`` (if needed) and one indexing pass instead of one getter call
+    per variable.
+    """
+
+    def __init__(self, compute):
+        self.compute = compute
+        self._values = None
+
+    def values(self):
+        """The cached list (computed on first use after an invalidate)."""
+        values = self._values
+        if values is None:
+            values = self._values = self.compute()
+        return values
+
+    def invalidate(self):
+        self._values = None
+
+    def getter(self, i):
+        return VectorItem(self, i)
+
+    def reader(self, indices):
+        """Callable () -> [values()[i] for i in indices]."""
+        indices = list(indices)
+        if len(indices) == 1:
+            i = indices[0]
+            return lambda: [self.values()[i]]
+        pick = itemgetter(*indices)
+        return lambda: list(pick(self.values()))
+
+
+class VectorItem:
+    """Getter of one entry of a VectorOutput."""
+
+    __slots__ = ("vector", "index")
+
+    def __init__(self, vector, index):
+        self.vector = vector
+        self.index = index
+
+    def __call__(self):
+        return self.vector.values()[self.index]
+
+
+class ProjectSlave(Fmi2Slave):
+    """pythonfmu slave with units, dependencies, input checks and a reproducible description.
+
+    Subclasses declare their variables with :meth:`add_real`,
+    :meth:`add_integer` and :meth:`add_boolean` (never pythonfmu's
+    ``register_variable`` directly) and implement ``do_step``.
+    """
+
+    author = "aircraft-lpv-fdi"
+    license = "MIT"
+    version = "1"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._units = {}            # value reference -> unit
+        self._feedthrough = {}      # output name -> tuple of input names (direct feedthrough)
+        self._initial_deps = {}     # output name -> tuple of input/parameter names, or None (all)
+        self._real_inputs = []      # (name, getter) of Real inputs, for the NaN check
+        self._input_order = {}      # value reference of a Real input -> declaration index
+        self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
+        self.project_code_warnings = []
+        self._accessor_cache = {}
+        self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
+
+    # ------------------------------------------------------------------ variables
+    def add_real(self, name, causality, unit, description, getter, setter=None, start=None,
+                 variability=None, feedthrough=(), initial_dependencies=None):
+        """Declare a Real variable.
+
+        Parameters
+        ----------
+        name : str, FMI structured name
+        causality : {"parameter", "input", "output", "local"}
+        unit : str, a key of UNITS
+        description : str
+        getter : callable () -> float
+        setter : callable (float) -> None, for parameters and inputs
+        start : float, required for parameters and inputs
+        variability : {"fixed", "tunable", "continuous", "discrete"}, optional
+            Default: "fixed" for parameters, "continuous" otherwise.
+        feedthrough : iterable of str
+            Outputs only: the inputs this output depends on directly (at
+            the same time instant).
+        initial_dependencies : iterable of str or None
+            Outputs only: inputs and parameters the initial value depends on
+            (None: all of them).
+        """
+        if unit not in UNITS:
+            raise SlaveConfigurationError(f"{name}: unit {unit!r} is not declared in fmus.pythonfmu.slave_base.UNITS")
+        var = self._declare(Real, name, causality, description, getter, setter, start, variability,
+                            feedthrough, initial_dependencies)
+        self._units[var.value_reference] = unit
+        if causality == "input":
+            self._input_order[var.value_reference] = len(self._real_inputs)
+            self._real_inputs.append((name, getter))
+        return var
+
+    def add_integer(self, name, causality, description, getter, setter=None, start=None, variability=None):
+        """Declare an Integer parameter or input (see :meth:`add_real`)."""
+        return self._declare(Integer, name, causality, description, getter, setter, start,
+                             variability or ("fixed" if causality == "parameter" else "discrete"), (), None)
+
+    def add_boolean(self, name, causality, description, getter, setter=None, start=None,
+                    feedthrough=(), initial_dependencies=None):
+        """Declare a Boolean parameter, input or output (variability discrete or fixed)."""
+        return self._declare(Boolean, name, causality, description, getter, setter, start,
+                             "fixed" if causality == "parameter" else "discrete",
+                             feedthrough, initial_dependencies)
+
+    def _declare(self, cls, name, causality, description, getter, setter, start, variability,
+                 feedthrough, initial_dependencies):
+        if causality not in CAUSALITY:
+            raise SlaveConfigurationError(f"{name}: causality {causality!r} is not one of {sorted(CAUSALITY)}")
+        if variability is None:
+            variability = "fixed" if causality == "parameter" else "continuous"
+        kwargs = dict(causality=CAUSALITY[causality], description=description,
+                      variability=getattr(Fmi2Variability, variability), getter=getter)
+        if causality in ("parameter", "input"):
+            if setter is None or start is None:
+                raise SlaveConfigurationError(f"{name}: a {causality} needs a setter and a start value")
+            kwargs["setter"] = setter
+            if causality == "parameter":
+                kwargs["initial"] = Fmi2Initial.exact
+        else:
+            kwargs["initial"] = Fmi2Initial.calculated
+            kwargs["setter"] = setter
+        var = cls(name, start=start, **kwargs)
+        self.register_variable(var, nested=False)
+        if causality == "output":
+            self._feedthrough[name] = tuple(feedthrough)
+            self._initial_deps[name] = None if initial_dependencies is None else tuple(initial_dependencies)
+        return var
+
+    # ------------------------------------------------------------------ fast get/set
+    # pythonfmu's get_real/set_real check every variable's type on every call;
+    # here the accessors of a list of value references are resolved once (see _accessors).
+    @staticmethod
+    def item_getter(store, key):
+        """Getter of ``store[key]`` for :meth:`add_real` and friends."""
+        return lambda: store[key]
+
+    @staticmethod
+    def item_setter(store, key, then=None):
+        """Setter of ``store[key]``; ``then()`` runs after each set (e.g. to drop cached outputs)."""
+        if then is None:
+            def set_value(v):
+                store[key] = v
+        else:
+            def set_value(v):
+                store[key] = v
+                then()
+        return set_value
+
+    # the master asks for the same value references at every communication
+    # point, so the accessors are resolved (and type-checked) once per list;
+    # the list of the last call of each kind is compared first (cheaper than
+    # hashing it).
+    def _accessors(self, vrs, cls, kind):
+        last = self._last_call.get((kind, cls))
+        if last is not None and last[0] == vrs:
+            return last[1]
+        key = (kind, cls, tuple(vrs))
+        acc = self._accessor_cache.get(key)
+        if acc is None:
+            acc = []
+            for vr in vrs:
+                var = self.vars[vr]
+                if not isinstance(var, cls):
+                    raise TypeError(f"Variable with valueReference={vr} is not of type {cls.__name__}!")
+                fn = var.getter if kind == "get" else var.setter
+                if fn is None:
+                    raise TypeError(f"Variable {var.name} (valueReference={vr}) cannot be set")
+                acc.append(fn)
+            self._accessor_cache[key] = acc
+        self._last_call[(kind, cls)] = (list(vrs), acc)
+        return acc
+
+    def _reader(self, vrs, cls, convert):
+        """Callable () -> list of the values of ``vrs`` (one VectorOutput read when they all come from one)."""
+        last = self._last_call.get(("read", cls))
+        if last is not None and last[0] == vrs:
+            return last[1]
+        key = ("read", cls, tuple(vrs))
+        read = self._accessor_cache.get(key)
+        if read is None:
+            getters = self._accessors(vrs, cls, "get")
+            vectors = {id(g.vector): g.vector for g in getters if isinstance(g, VectorItem)}
+            if len(vectors) == 1 and all(isinstance(g, VectorItem) for g in getters):
+                read = next(iter(vectors.values())).reader([g.index for g in getters])
+            else:
+                def read():
+                    return [convert(g()) for g in getters]
+            self._accessor_cache[key] = read
+        self._last_call[("read", cls)] = (list(vrs), read)
+        return read
+
+    def get_real(self, vrs):
+        return self._reader(vrs, Real, float)()
+
+    def get_boolean(self, vrs):
+        return self._reader(vrs, Boolean, bool)()
+
+    def get_integer(self, vrs):
+        return [int(g()) for g in self._accessors(vrs, Integer, "get")]
+
+    def set_real(self, vrs, values):
+        for s, v in zip(self._accessors(vrs, Real, "set"), values):
+            s(v)
+        # Track non-finite inputs here, once per set, rather than reading every input at every step.
+        if self._nonfinite or not math.isfinite(sum(values)):     # (a finite sum: all finite)
+            order = self._input_order
+            for vr, v in zip(vrs, values):
+                i = order.get(vr)
+                if i is None:
+                    continue
+                if math.isfinite(v):
+                    self._nonfinite.pop(i, None)
+                else:
+                    self._nonfinite[i] = (self._real_inputs[i][0], v)
+
+    def set_boolean(self, vrs, values):
+        for s, v in zip(self._accessors(vrs, Boolean, "set"), values):
+            s(v)
+
+    def set_integer(self, vrs, values):
+        for s, v in zip(self._accessors(vrs, Integer, "set"), values):
+            s(v)
+
+    # ------------------------------------------------------------------ checks
+    def first_nonfinite_input(self):
+        """Name and value of the first Real input (in declaration order) that is NaN or infinite, or None.
+
+        Kept up to date by :meth:`set_real` (every FMI set goes through it); start values are finite.
+        """
+        if not self._nonfinite:
+            return None
+        return self._nonfinite[min(self._nonfinite)]
+
+    def inputs_are_finite(self, current_time):
+        """False (after logging the input's name and value) when a Real input is NaN or infinite.
+
+        The common first check of every ``do_step``: ``if not self.inputs_are_finite(t): return False``.
+        """
+        bad = self.first_nonfinite_input()
+        if bad is None:
+            return True
+        self.log_error(f"input {bad[0]}: {bad[1]!r} is not a finite number (at t = {current_time:.6g} s)")
+        return False
+
+    def log_error(self, message):
+        """Log one line at fmi2Error status (the master shows it with the failed call)."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    def fail_setup(self, message):
+        """Log an error naming the parameter and raise (pythonfmu reports fmi2Fatal)."""
+        self.log_error(message)
+        pin_before_fatal(self)
+        raise SlaveConfigurationError(message)
+
+    def resource_path(self, *parts):
+        """Absolute path of a file in the FMU's resources folder."""
+        if self.resources is None:
+            raise SlaveConfigurationError("resources: the FMU was instantiated without a resources location")
+        return os.path.join(self.resources, *parts)
+
+    def load_json_resource(self, *parts):
+        """Parsed JSON of a resource file; SlaveConfigurationError naming the file if unreadable."""
+        path = self.resource_path(*parts)
+        try:
+            with open(path) as fh:
+                return json.load(fh)
+        except (OSError, ValueError) as err:
+            raise SlaveConfigurationError(f"resources/{'/'.join(parts)}: {err}") from None
+
+    def check_project_code(self):
+        """Compare the loaded project modules with the copies in this FMU's resources.
+
+        In a Python host the first copy of ``models``/``design``/``fmus``
+        imported wins (the repository's, when the host runs inside it, or
+        the first FMU's). Each FMU carries a manifest (sha256 of every
+        vendored file); a loaded module whose file differs is logged as a
+        warning naming the file (the FMUs are stale: rebuild them).
+
+        Returns
+        -------
+        list of str, the warnings (also in ``project_code_warnings``)
+        """
+        warnings = []
+        try:
+            manifest = self.load_json_resource(MANIFEST)
+        except SlaveConfigurationError:
+            return warnings
+        for module in list(sys.modules.values()):
+            name = getattr(module, "__name__", "")
+            path = getattr(module, "__file__", None)
+            if not path or name.split(".")[0] not in PROJECT_PACKAGES:
+                continue
+            rel = name.replace(".", "/") + ("/__init__.py" if path.endswith("__init__.py") else ".py")
+            expected = manifest.get("files", {}).get(rel)
+            if expected is None:
+                continue
+            try:
+                with open(path, "rb") as fh:
+                    digest = hashlib.sha256(fh.read()).hexdigest()
+            except OSError:
+                continue
+            if digest != expected:
+                warnings.append(f"{rel}: the loaded copy ({path}) differs from this FMU's resources copy; "
+                                f"rebuild the FMUs (python -m fmus build)")
+        for w in warnings:
+            self.log(f"{self.instance_name}: {w}", Fmi2Status.warning)
+        self.project_code_warnings = warnings
+        return warnings
+
+    # ------------------------------------------------------------------ model description
+    def to_xml(self, model_options=None):
+        """FMI 2.0 model description with units, dependencies and initial unknowns (see module doc)."""
+        root = super().to_xml(model_options or {})
+        root.attrib.pop("generationDateAndTime", None)
+        names = {vr: v.name for vr, v in self.vars.items()}
+        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
+        inputs = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input]
+        params = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.parameter]
+
+        # units on the Real elements, and their definitions
+        used = []
+        for sv in root.find("ModelVariables"):
+            vr = int(sv.get("valueReference"))
+            real = sv.find("Real")
+            if real is not None and vr in self._units:
+                real.set("unit", self._units[vr])
+                if self._units[vr] not in used:
+                    used.append(self._units[vr])
+        if used:
+            unit_defs = Element("UnitDefinitions")
+            for u in sorted(used):
+                unit = SubElement(unit_defs, "Unit", name=u)
+                if UNITS[u]:
+                    SubElement(unit, "BaseUnit", {k: str(e) for k, e in UNITS[u].items()})
+            position = list(root).index(root.find("CoSimulation")) + 1
+            root.insert(position, unit_defs)
+
+        # model structure: outputs with their feedthrough, then initial unknowns
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        out_names = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.output]
+        if out_names:
+            outputs = SubElement(structure, "Outputs")
+            for name in out_names:
+                deps = self._feedthrough.get(name, ())
+                _unknown(outputs, index[name], [index[d] for d in deps], names)
+            initial = SubElement(structure, "InitialUnknowns")
+            for name in out_names:
+                deps = self._initial_deps.get(name)
+                deps = inputs + params if deps is None else deps
+                _unknown(initial, index[name], sorted(index[d] for d in deps), names)
+
+        root.set("guid", "{" + str(self._content_guid(root)) + "}")
+        return root
+
+    def _content_guid(self, root):
+        """Name-based UUID of the description (without guid) and of every resource file."""
+        from xml.etree.ElementTree import tostring
+        h = hashlib.sha256()
+        root.attrib.pop("guid", None)
+        h.update(tostring(root))
+        if self.resources and os.path.isdir(self.resources):
+            for dirpath, dirnames, filenames in os.walk(self.resources):
+                dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+                for fn in sorted(filenames):
+                    path = os.path.join(dirpath, fn)
+                    h.update(os.path.relpath(path, self.resources).replace(os.sep, "/").encode())
+                    with open(path, "rb") as fh:
+                        h.update(fh.read())
+        return uuid.uuid5(_GUID_NAMESPACE, h.hexdigest())
+
+
+def _unknown(parent, index, dep_indices, names):
+    attrib = {"index": str(index), "dependencies": " ".join(str(i) for i in dep_indices)}
+    if dep_indices:
+        attrib["dependenciesKind"] = " ".join("dependent" for _ in dep_indices)
+    SubElement(parent, "Unknown", attrib)

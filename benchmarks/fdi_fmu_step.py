@@ -110,7 +110,7 @@ def main(argv=None):
     if not paths:
         sys.path.insert(0, REPO)
         from fmus.build import build_fmus
-    from fmus.components import spec_by_key
+        from fmus.components import spec_by_key
         out = tempfile.mkdtemp(prefix="bench_fdi_fmu_")
         build_fmus(out, os.path.join(REPO, "build", "design"), only=["fdi_filter_bank"], log=None)
         paths = [os.path.join(out, spec_by_key("fdi_filter_bank").model_identifier + ".fmu")]

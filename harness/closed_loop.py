@@ -18,8 +18,10 @@ Connections:
 * FDI filter bank inputs <- the aircraft output or controller output of
   the same name;
 * aircraft commands no FMU drives are held at their trim value (constants);
-* a controller with ``trim.*`` parameters (the gain-scheduled regulator)
-  gets the scenario's trim as its operating point.
+* every parameter ``trim.<signal>`` of any instance (the operating point of
+  the H-infinity controller and of the gain-scheduled regulator) is set to
+  the scenario's trim value of that signal (:func:`operating_point`); a
+  ``trim.*`` parameter naming no known signal is a WiringError.
 
 Logged columns: every aircraft output under its own name, the controller's
 references and outputs, ``fault.<ch>`` (the injector's ``<ch>.active``
@@ -28,7 +30,7 @@ truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``.
 import math
 import os
 
-from harness.wiring import Connection, Port, Wiring
+from harness.wiring import Connection, Port, Wiring, WiringError
 from models.faults import CHANNELS, FAULT_KINDS
 
 FMU_FILES = {
@@ -54,7 +56,46 @@ def fault_slot_parameters(faults):
     return params
 
 
-def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hold_commands, fdi_parameters=None):
+def operating_point(initial_state, hold_commands, trim_outputs=None, gamma=0.0):
+    """{signal name: value at the scenario's trim}, what ``trim.<signal>`` parameters are set to.
+
+    Parameters
+    ----------
+    initial_state : dict, plant state name -> value (the trim)
+    hold_commands : dict, aircraft command name -> trim value (``thrust_cmd`` N, ``<surface>_cmd`` rad)
+    trim_outputs : dict or None, aircraft output name -> value at the trim (the FMU's outputs there);
+        None: the state values and ``gamma``
+    gamma : float, rad, the trim flight-path angle (used when trim_outputs is None)
+
+    Returns
+    -------
+    dict: every aircraft output (or state) at trim, every command (``elevator_cmd``, and its
+    channel name ``elevator`` when that names no output), and ``<signal>_ref`` = the trim value of
+    ``<signal>`` (the references of a controller at rest, :func:`trim_references`).
+    """
+    values = dict(trim_outputs) if trim_outputs is not None else dict(initial_state, gamma=gamma)
+    for name, value in hold_commands.items():
+        values.setdefault(name, value)
+        values.setdefault(name.removesuffix("_cmd"), value)
+    values.update(trim_references(values))
+    return values
+
+
+#: Reference signals named otherwise than the aircraft output they command.
+REFERENCE_ALIASES = {"speed_ref": "V"}
+
+
+def trim_references(trim_outputs):
+    """{"<signal>_ref": trim value}: ``speed_ref`` = V, and ``X_ref`` = X for every other trim output X."""
+    refs = {ref: trim_outputs[signal] for ref, signal in REFERENCE_ALIASES.items() if signal in trim_outputs}
+    for name, value in trim_outputs.items():
+        if not name.endswith(("_cmd", "_ref")):
+            refs.setdefault(f"{name}_ref", value)
+    return refs
+
+
+def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hold_commands, fdi_parameters=None,
+                       trim_outputs=None):
     """The Wiring of a scenario.
 
     Parameters
@@ -65,6 +106,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     initial_state : dict, plant state name -> value (the trim)
     hold_commands : dict, aircraft command name -> trim value
     fdi_parameters : dict, FDI FMU parameter -> value (thresholds), optional
+    trim_outputs : dict, aircraft output -> value at the trim, optional (see :func:`operating_point`)
 
     Returns
     -------
@@ -121,13 +163,15 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         for p, v in (fdi_parameters or {}).items():
             w.parameters[Port("fdi", p)] = v
 
-    if "controller" in fmus:        # an operating-point parameter set (the gain-scheduled regulator)
-        operating_point = {"trim.V": initial_state["V"], "trim.alpha": initial_state["alpha"],
-                           "trim.theta": initial_state["theta"], "trim.elevator": hold_commands["elevator_cmd"],
-                           "trim.thrust": hold_commands["thrust_cmd"]}
-        for name, value in operating_point.items():
-            if name in names["controller"] and names["controller"][name].causality == "parameter":
-                w.parameters[Port("controller", name)] = value
+    trim_values = operating_point(initial_state, hold_commands, trim_outputs, scenario.trim.gamma)
+    for inst in fmus:               # operating-point parameters: trim.<signal> = the scenario's trim value
+        for name, v in names[inst].items():
+            if v.causality == "parameter" and name.startswith("trim."):
+                signal = name.removeprefix("trim.")
+                if signal not in trim_values:
+                    raise WiringError(f"{inst}.{name}: no trim value for a signal {signal!r} (known: aircraft "
+                                      f"outputs, commands and <signal>_ref)")
+                w.parameters[Port(inst, name)] = trim_values[signal]
     for name, value in initial_state.items():
         w.parameters[Port("aircraft", f"x0.{name}")] = value
     w.parameters[Port("aircraft", "substeps")] = scenario.substeps

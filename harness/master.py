@@ -2,9 +2,19 @@
 
 Algorithm (communication step h, points t_k = t_0 + k h, k = 0..N)
 ------------------------------------------------------------------
-Set-up: extract and instantiate every FMU, set the parameters and the
-constant inputs, ``fmi2SetupExperiment(t_0)``, enter and exit initialisation
-mode.
+Set-up (FMI 2.0 initialisation): instantiate every FMU, set the parameters
+and the constant inputs, ``fmi2SetupExperiment(t_0)`` and
+``fmi2EnterInitializationMode`` on every FMU; then, still in initialisation
+mode, every input a connection or a master source determines is set: the
+sources of t_0 first, then for each instance in the plan's order its inputs
+known so far are set and its outputs read (their initial values, computed
+from the parameters and inputs set) and passed on; the inputs fed by
+instances later in the order (no direct feedthrough: the wiring check
+refuses loops) are set last. Only then ``fmi2ExitInitializationMode`` is
+called on every FMU, so each FMU leaves initialisation at the state its
+parameters and its inputs at t_0 imply (the filter bank at ``w = P x(t_0)``
+and its nominal actuators at the measured ones, the controller at rest
+about its ``trim.*`` parameters).
 
 At each communication point t_k:
 
@@ -349,15 +359,35 @@ class Master:
                 if params or consts:
                     inst.set_values([n for n, _ in params + consts], [v for _, v in params + consts])
             for stage_name, call in (("fmi2SetupExperiment", lambda f: f.setupExperiment(startTime=self.t0)),
-                                     ("fmi2EnterInitializationMode", lambda f: f.enterInitializationMode()),
-                                     ("fmi2ExitInitializationMode", lambda f: f.exitInitializationMode())):
+                                     ("fmi2EnterInitializationMode", lambda f: f.enterInitializationMode())):
                 stage = stage_name
                 for name, inst in instances.items():
                     current = name
                     call(inst.fmu)
             stage = "plan"
+            current = None
             source_inputs = self._build_blocks(instances)
             order = [instances[name] for name in self.plan.order]
+            # initialisation mode: every connected input gets its value at t_0, in dependency order
+            stage = "initialisation mode"
+            src = self.sources(self.t0)
+            for block, j, source_name in source_inputs:
+                block.pending[j] = src[source_name]
+            for inst in order:
+                current = inst.name
+                inst.flush_inputs()
+                for reader in inst.readers:
+                    reader.read_and_push()
+            for inst in order:              # inputs from instances later in the order
+                current = inst.name
+                inst.flush_inputs()
+            for inst in order:
+                for reader in inst.readers:
+                    reader.log.clear()      # the time series starts with the first communication point
+            stage = "fmi2ExitInitializationMode"
+            for inst in order:
+                current = inst.name
+                inst.fmu.exitInitializationMode()
             h, n_steps, sources = self.h, self.n_steps, self.sources
             clock = time.perf_counter
             setup_time = clock() - t_setup

@@ -17,7 +17,7 @@ import shutil
 import sys
 import tempfile
 
-from harness.closed_loop import FMU_FILES, closed_loop_wiring
+from harness.closed_loop import FMU_FILES, closed_loop_wiring, trim_references
 from harness.master import Master
 from harness.metrics import detection_metrics
 from harness.report import write_plots, write_summary, write_timeseries
@@ -87,9 +87,7 @@ def trim_scenario(scenario):
 
 def reference_function(scenario, trim_outputs):
     """t -> {"<signal>_ref": value}: trim value plus the scenario's commands (speed_ref uses V)."""
-    base = {"speed_ref": trim_outputs["V"], "gamma_ref": trim_outputs["gamma"]}
-    for name, value in trim_outputs.items():
-        base.setdefault(f"{name}_ref", value)
+    base = trim_references(trim_outputs)
     commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"))
 
     def sources(t):
@@ -178,7 +176,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
     if scenario.thresholds and "fdi" not in mds:
         raise ScenarioError("fdi.thresholds: no FDI filter bank FMU to apply them to")
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
     plan = check_wiring(wiring, mds)
 
     os.makedirs(out_dir, exist_ok=True)

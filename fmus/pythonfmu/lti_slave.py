@@ -2,8 +2,14 @@
 
 Variables: one Real input per artifact input (same name and unit), one Real
 output per artifact output; ``output_i`` depends directly on ``input_j``
-where ``D[i, j] != 0``. Parameters: none (the artifact in the resources is
-the controller). The state starts at zero (the artifact's operating point).
+where ``D[i, j] != 0``. Parameters: the operating point, ``trim.<input>``
+for every input and ``trim.<output>`` for every output (same units; start
+values: the artifact's ``input_offsets`` and ``output_offsets``, its design
+trim), so that ``x' = A x + B (u - trim.u)``, ``y = C x + D (u - trim.u) +
+trim.y``: a host flying another trim sets them to that trim's values of the
+signals (the references ``<signal>_ref`` at the trim value of the signal).
+The state starts at zero: with the inputs at their trim values the
+controller is at rest and commands ``trim.<output>`` exactly.
 
 Timing: the output at a communication point is ``C x + D (u - u0) + y0``
 with the inputs set at that point; ``do_step(t, h)`` advances ``x`` by the
@@ -32,9 +38,22 @@ class LtiControllerSlave(ProjectSlave):
         c = self.controller
         self.x = np.zeros(c.n_states)
         self.u = [float(v) for v in c.input_offsets]   # start: the operating point
+        self.u0 = c.input_offsets         # the operating point (trim.*), the arrays LtiController uses
+        self.y0 = c.output_offsets
         self.outputs = VectorOutput(self._output_and_next)
         self._h = None              # the last step size
         self._x_next = None         # state after a step of _h from (x, u), computed with the output
+        for j, name in enumerate(c.inputs):
+            self.add_real(f"trim.{name}", "parameter", _unit(c.input_units[j], f"input_units[{j}]"),
+                          f"operating point: trim value of the input {name} (u - trim.{name} drives the controller)",
+                          getter=self._offset_getter(self.u0, j), setter=self._offset_setter(self.u0, j),
+                          start=float(self.u0[j]))
+        for i, name in enumerate(c.outputs):
+            self.add_real(f"trim.{name}", "parameter", _unit(c.output_units[i], f"output_units[{i}]"),
+                          f"operating point: trim value of the output {name} (commanded at rest)",
+                          getter=self._offset_getter(self.y0, i), setter=self._offset_setter(self.y0, i),
+                          start=float(self.y0[i]))
+        params = [f"trim.{n}" for n in c.inputs + c.outputs]
         for j, name in enumerate(c.inputs):
             unit = _unit(c.input_units[j], f"input_units[{j}]")
             self.add_real(name, "input", unit, f"controller input {name} (operating point {c.input_offsets[j]:.6g})",
@@ -44,7 +63,16 @@ class LtiControllerSlave(ProjectSlave):
             unit = _unit(c.output_units[i], f"output_units[{i}]")
             feed = [c.inputs[j] for j in range(c.n_inputs) if c.D[i, j] != 0.0]
             self.add_real(name, "output", unit, f"controller output {name} (operating point {c.output_offsets[i]:.6g})",
-                          getter=self.outputs.getter(i), feedthrough=feed, initial_dependencies=feed)
+                          getter=self.outputs.getter(i), feedthrough=feed, initial_dependencies=feed + params)
+
+    def _offset_getter(self, array, k):
+        return lambda: float(array[k])
+
+    def _offset_setter(self, array, k):
+        def set_value(v):
+            array[k] = v
+            self._drop_output()
+        return set_value
 
     def _drop_output(self):
         self.outputs.invalidate()
@@ -57,6 +85,10 @@ class LtiControllerSlave(ProjectSlave):
         return y.tolist()
 
     def exit_initialization_mode(self):
+        names = [f"trim.{n}" for n in self.controller.inputs + self.controller.outputs]
+        for name, v in zip(names, list(self.u0) + list(self.y0)):
+            if not np.isfinite(v):
+                self.fail_setup(f"{name}: {float(v)!r} is not a finite number")
         self._drop_output()
         self.check_project_code()
 

@@ -24,7 +24,8 @@ the channel; the truth signal the harness logs as ``fault.<ch>``).
 
 The outputs at time t are ``models.faults.FaultSchedule.at(t)`` of the
 slots in use: after ``do_step(t, h)`` they are those of t + h, after
-initialisation those of the start time. Bad slot parameters fail
+initialisation (and during initialisation mode, from the slots as set so
+far) those of the start time. Bad slot parameters fail
 ``fmi2ExitInitializationMode`` with a logged message naming the parameter.
 """
 from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
@@ -52,6 +53,7 @@ class FaultInjectorFmu(Fmi2Slave):
         self.slots = [{"channel": 0, "kind": 1, "start": 0.0, "stop": NEVER, "magnitude": 0.0}
                       for _ in range(N_SLOTS)]
         self.schedule = FaultSchedule()
+        self._schedule_stale = False
         self._cache = {}
         self.time = 0.0
         self.t_start = 0.0
@@ -100,6 +102,7 @@ class FaultInjectorFmu(Fmi2Slave):
     def _slot_setter(self, slot, key):
         def set_value(v):
             slot[key] = v
+            self._schedule_stale = True
             self.outputs.invalidate()
         return set_value
 
@@ -130,6 +133,13 @@ class FaultInjectorFmu(Fmi2Slave):
     def _outputs_at(self, t):
         """Every output at time t, a list: for each channel the OUTPUT_FIELDS in order."""
         # The outputs are piecewise constant: cache them by the set of faults acting.
+        if self._schedule_stale:        # slots set (initialisation mode): outputs of the slots as they are
+            try:
+                self.schedule = self.build_schedule()
+                self._cache = {}
+            except FaultError:
+                pass                    # fmi2ExitInitializationMode names the bad parameter
+            self._schedule_stale = False
         acting = tuple(fault.active(t) for fault in self.schedule.faults)
         out = self._cache.get(acting)
         if out is None:
@@ -156,6 +166,7 @@ class FaultInjectorFmu(Fmi2Slave):
         except FaultError as err:
             self.fail_setup(str(err))
         self._cache = {}
+        self._schedule_stale = False
         self.outputs.invalidate()
         self.check_project_code()
 

@@ -49,8 +49,12 @@ with a loss of effectiveness or a bias (which leave the actuator state
 alone), the nominal actuator state equals the measured one to the bit, so
 both settings of ``use_commands`` give the residuals of that in-Python loop.
 The state starts at ``w(0) = P x(0)``, x(0) the model state read from the
-inputs at initialisation (the residuals start at zero), and the nominal
-actuators at the measured positions.
+inputs set during initialisation mode (the residuals start at zero), and
+the nominal actuators at the measured actuator outputs set then: the bank
+has no operating-point parameter, its operating point is the inputs a host
+sets before ``fmi2ExitInitializationMode`` (FMI 2.0: every input a
+connection determines is set in initialisation mode). Outputs read during
+initialisation mode already use that state (it follows every input set).
 
 Cost: rho, y, u and the outputs of a communication point are computed once
 (when the master first reads an output or steps) and kept until an input or
@@ -149,6 +153,7 @@ class FdiFilterBankFmu(Fmi2Slave):
             else:
                 raise ValueError(f"inputs: model input {name!r} is not an actuator channel of the plant")
         self.use_commands = True
+        self._initializing = False
         self.fictitious_value = float(fictitious.get("value", 1.0))
         self.y_index = [self.input_names.index(n) for n in self.y_names]
         self.x_names = list(bank.get("states", model["states"]))
@@ -252,6 +257,8 @@ class FdiFilterBankFmu(Fmi2Slave):
         """[residual..., rho..., alarm...] at the current inputs and state; fills ``_z[n:]`` = [y; u]
         and ``_coef[1:]`` = rho for do_step. ValueError (from the scheduling) for signals it rejects."""
         v = self.inputs
+        if self._initializing:          # initialisation mode: the state follows the inputs set so far
+            self._initial_state()
         rho = self.scheduling.values(*self._signal_args(v))
         yu = list(self._y_of(v))
         if self.use_commands:
@@ -277,6 +284,17 @@ class FdiFilterBankFmu(Fmi2Slave):
         bad = self.first_nonfinite_input()
         if bad is not None:
             self.fail_setup(f"input {bad[0]}: {bad[1]!r} is not a finite number at initialisation")
+        self._initial_state()
+        self._initializing = False
+        self._drop_output()
+        self.check_project_code()
+
+    def enter_initialization_mode(self):
+        self._initializing = True
+        self._drop_output()
+
+    def _initial_state(self):
+        """w = P x and the nominal actuators at the measured outputs, from the current inputs."""
         x0 = np.array([self.inputs[i] for i in self.x_index])
         self.w[:] = self.bank.initial_state(x0) if self.bank.P is not None else 0.0
         self.surf = [0.0] * len(SURFACES)
@@ -285,8 +303,6 @@ class FdiFilterBankFmu(Fmi2Slave):
                 self.surf[ch[1]] = float(self.inputs[self.u_index[j]])
             elif ch is not None:
                 self.thrust_state = float(self.inputs[self.u_index[j]])
-        self._drop_output()
-        self.check_project_code()
 
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):

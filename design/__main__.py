@@ -53,26 +53,39 @@ def _add_condition(p):
     p.add_argument("--gamma", type=_finite("gamma"), default=0.0, help="flight-path angle, rad (default 0)")
     p.add_argument("--thrust-limit", choices=("propulsion", "none"), default="propulsion",
                    help="propulsion: thrust within what the propeller gives (default); none: free input as in the paper")
+    p.add_argument("--elevator", type=_finite("elevator"), default=None,
+                   help="rad: hold the elevator here and trim with the aircraft's trim surface "
+                        "(aircraft that trim with a stabiliser, e.g. b747; default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def cmd_trim(args):
+def _trim_point(args, model):
     from design.flight.trim import trim
-    point = trim(_model(args), args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
+    held = None
+    if args.elevator is not None:
+        if model.data.trim_surface == "elevator":
+            raise ValueError(f"elevator: {model.data.name} trims with its elevator; --elevator applies to "
+                             "aircraft with another trim surface (b747)")
+        held = {"elevator": args.elevator}
+    return trim(model, args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit, held=held)
+
+
+def cmd_trim(args):
+    point = _trim_point(args, _model(args))
     if args.json:
         print(json.dumps(point.as_dict()))
     else:
         d = point.as_dict()
+        stab = f", stabilizer {d['stabilizer_deg']:.3f} deg" if "stabilizer_rad" in d else ""
         print(f"trim at {args.speed:g} m/s, {args.altitude:g} m, gamma {args.gamma:g} rad: "
-              f"alpha {d['alpha_deg']:.3f} deg, elevator {d['elevator_deg']:.3f} deg, thrust {d['thrust_N']:.3f} N "
+              f"alpha {d['alpha_deg']:.3f} deg, elevator {d['elevator_deg']:.3f} deg{stab}, thrust {d['thrust_N']:.3f} N "
               f"(throttle {d['throttle']}), residual {d['residual_norm']:.2e}")
 
 
 def cmd_linearize(args):
     from design.flight.linearize import linearization_record
-    from design.flight.trim import trim
     model = _model(args)
-    point = trim(model, args.speed, args.altitude, args.gamma, thrust_limit=args.thrust_limit)
+    point = _trim_point(args, model)
     record = linearization_record(model, point)
     record["trim"] = point.as_dict()
     if args.json:
@@ -80,7 +93,7 @@ def cmd_linearize(args):
     else:
         np.set_printoptions(precision=4, suppress=True, linewidth=150)
         print("A_lon (V, alpha, q, theta):\n", np.array(record["A_lon"]))
-        print("B_lon (T, elevator, sym. aileron, sym. flap):\n", np.array(record["B_lon"]))
+        print(f"B_lon ({', '.join(record['lon_inputs'])}):\n", np.array(record["B_lon"]))
         print("A_lat (beta, p, r, phi):\n", np.array(record["A_lat"]))
 
 

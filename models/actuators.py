@@ -36,8 +36,11 @@ class ActuatorBank:
     Parameters
     ----------
     data : AircraftData
-        Uses ``surfaces`` (names, in input order), ``surface_limit`` (rad),
-        ``surface_rate_limit`` (rad/s) and ``actuator_bandwidth`` (rad/s).
+        Uses ``surfaces`` (names, in input order) and the per-surface
+        ``surface_limits`` (rad), ``surface_rate_limits`` (rad/s) and
+        ``surface_bandwidths`` (rad/s) when the data give them, otherwise
+        ``surface_limit``, ``surface_rate_limit`` and ``actuator_bandwidth``
+        for every surface.
 
     Attributes
     ----------
@@ -51,9 +54,9 @@ class ActuatorBank:
     def __init__(self, data):
         self.names = tuple(data.surfaces)
         self.n = len(self.names)
-        self.position_limit = np.full(self.n, float(data.surface_limit))
-        self.rate_limit = np.full(self.n, float(data.surface_rate_limit))
-        self.bandwidth = np.full(self.n, float(data.actuator_bandwidth))
+        self.position_limit = _per_surface(getattr(data, "surface_limits", None), data.surface_limit, self.n)
+        self.rate_limit = _per_surface(getattr(data, "surface_rate_limits", None), data.surface_rate_limit, self.n)
+        self.bandwidth = _per_surface(getattr(data, "surface_bandwidths", None), data.actuator_bandwidth, self.n)
         # (position limit, rate limit, bandwidth) per surface, as Python floats.
         self._constants = tuple(zip(self.position_limit.tolist(), self.rate_limit.tolist(),
                                     self.bandwidth.tolist()))
@@ -122,6 +125,13 @@ class ActuatorBank:
             if not abs(state[i]) <= self.position_limit[i]:
                 raise ActuatorError(
                     f"{name}: {what} {state[i]!r} rad is outside +-{self.position_limit[i]:.6g} rad")
+
+
+def _per_surface(values, common, n):
+    """ndarray (n,): the per-surface values of the data, or the common value for every surface."""
+    if values is None:
+        return np.full(n, float(common))
+    return np.array(values, dtype=float)
 
 
 class Engine:

@@ -1,10 +1,22 @@
 """Aircraft data files: loading and validation.
 
 An aircraft is described by ``models/data/<name>.json`` (mass, inertia,
-geometry, propulsion, actuator limits, the reduction options of the
-aerodynamic tables) and the table file that JSON names. :func:`load_aircraft`
-reads both, checks every field, and returns an :class:`AircraftData`. A bad
-file raises :class:`DataFileError` whose message is one line naming the field.
+geometry, propulsion, actuators) and the kind of aerodynamic model it uses,
+the field ``aero_model`` (AERO_KINDS):
+
+* ``control-affine-tables`` (the default, FASER): wind-tunnel tables over
+  alpha in the file that ``aero_tables`` names, reduced by
+  :mod:`models.aero`; a propeller and motor; one lag and one set of limits
+  for every surface;
+* ``derivative-table`` (the Boeing 747): stability derivatives at tabulated
+  flight conditions (``derivative_table``, :mod:`models.derivative_aero`);
+  turbofan engines (``engines``) with a thrust line; per-surface actuator
+  lags and limits (``actuators.per_surface``); the surface that trims pitch
+  (``trim_surface``).
+
+:func:`load_aircraft` reads the file (and the table file), checks every
+field, and returns an :class:`AircraftData`. A bad file raises
+:class:`DataFileError` whose message is one line naming the field.
 """
 import json
 import math
@@ -14,7 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-KNOWN_AIRCRAFT = ("faser",)
+KNOWN_AIRCRAFT = ("faser", "b747")
+AERO_KINDS = ("control-affine-tables", "derivative-table")
+FASER_SURFACES = ("elevator", "right_aileron", "left_aileron", "right_flap", "left_flap", "rudder")
 
 # Aerodynamic tables the reduction needs: key -> number of axes of `data`
 # (the last axis holds the coefficients) and the breakpoint keys, in order.
@@ -61,6 +75,18 @@ class AircraftData:
     actuator_bandwidth : float, rad/s (first-order lag corner frequency)
     throttle_range : tuple (float, float)
     source : str, credit of the numbers
+    aero_kind : str, one of AERO_KINDS
+    propulsion_kind : str, "propeller" or "turbofan"
+    surface_limits, surface_rate_limits, surface_bandwidths : tuple of 6 float or None
+        per-surface position limit (rad), rate limit (rad/s) and lag corner
+        frequency (rad/s); None: every surface takes surface_limit,
+        surface_rate_limit, actuator_bandwidth
+    engine_count : int, engines sharing the thrust command (thrust is their total)
+    static_thrust_per_engine : float, N (turbofan); density_lapse_exponent : float (turbofan)
+    thrust_inclination : float, rad, thrust line above the body x axis (nose up)
+    thrust_arm : float, m, thrust line below the centre of gravity
+    trim_surface : str, the surface trim solves for (the others are held)
+    derivative_table : dict or None, the ``derivative_table`` block (derivative-table kind)
     """
     name: str
     mass: float
@@ -83,6 +109,18 @@ class AircraftData:
     throttle_range: tuple
     source: str
     raw: dict = field(repr=False, default_factory=dict)
+    aero_kind: str = "control-affine-tables"
+    propulsion_kind: str = "propeller"
+    surface_limits: tuple = None
+    surface_rate_limits: tuple = None
+    surface_bandwidths: tuple = None
+    engine_count: int = 1
+    static_thrust_per_engine: float = 0.0
+    density_lapse_exponent: float = 0.0
+    thrust_inclination: float = 0.0
+    thrust_arm: float = 0.0
+    trim_surface: str = "elevator"
+    derivative_table: dict = None
 
 
 def load_aircraft(name_or_path, inertia_set=None):
@@ -113,6 +151,8 @@ def load_aircraft(name_or_path, inertia_set=None):
         raise DataFileError(
             f"aircraft: unknown aircraft {name_or_path!r}; known: {', '.join(KNOWN_AIRCRAFT)}")
     raw = _read_json(path, "aircraft file")
+    if isinstance(raw, dict) and raw.get("aero_model", AERO_KINDS[0]) == "derivative-table":
+        return parse_derivative_aircraft(raw, inertia_set=inertia_set)
     tables_name = _get(raw, "aero_tables", str)
     tables_path = os.path.join(os.path.dirname(os.path.abspath(path)), tables_name)
     tables = _read_json(tables_path, "aero_tables")
@@ -121,21 +161,10 @@ def load_aircraft(name_or_path, inertia_set=None):
 
 def parse_aircraft(raw, tables, inertia_set=None):
     """Validate already-parsed JSON dictionaries; see :func:`load_aircraft`."""
-    if not isinstance(raw, dict):
-        raise DataFileError("aircraft file: top level must be a JSON object")
-    name = _get(raw, "name", str)
-    mass = _positive(raw, "mass_kg")
-    geometry = _get(raw, "geometry", dict)
-    S = _positive(geometry, "wing_area_m2", "geometry.")
-    b = _positive(geometry, "span_m", "geometry.")
-    cbar = _positive(geometry, "chord_m", "geometry.")
-
-    sets = _get(raw, "inertia_sets", dict)
-    chosen = inertia_set or _get(raw, "inertia_set", str)
-    if chosen not in sets:
-        raise DataFileError(
-            f"inertia_set: {chosen!r} is not one of inertia_sets ({', '.join(sets)})")
-    inertia = _inertia_matrix(sets[chosen], f"inertia_sets.{chosen}.")
+    name, mass, S, b, cbar, chosen, inertia = _common_fields(raw, inertia_set)
+    kind = raw.get("aero_model", AERO_KINDS[0])
+    if kind != "control-affine-tables":
+        raise DataFileError(f"aero_model: {kind!r} needs no aero_tables; known kinds: {', '.join(AERO_KINDS)}")
 
     _check_tables(tables)
     reduction = _get(raw, "aero_reduction", dict)
@@ -173,6 +202,92 @@ def parse_aircraft(raw, tables, inertia_set=None):
         surface_rate_limit=rate, actuator_bandwidth=bandwidth,
         throttle_range=(float(thr[0]), float(thr[1])),
         source=_get(raw, "source", str), raw=raw)
+
+
+def _common_fields(raw, inertia_set):
+    """(name, mass, S, b, cbar, inertia set name, inertia matrix) of any aircraft file."""
+    if not isinstance(raw, dict):
+        raise DataFileError("aircraft file: top level must be a JSON object")
+    name = _get(raw, "name", str)
+    mass = _positive(raw, "mass_kg")
+    geometry = _get(raw, "geometry", dict)
+    S = _positive(geometry, "wing_area_m2", "geometry.")
+    b = _positive(geometry, "span_m", "geometry.")
+    cbar = _positive(geometry, "chord_m", "geometry.")
+    sets = _get(raw, "inertia_sets", dict)
+    chosen = inertia_set or _get(raw, "inertia_set", str)
+    if chosen not in sets:
+        raise DataFileError(
+            f"inertia_set: {chosen!r} is not one of inertia_sets ({', '.join(sets)})")
+    inertia = _inertia_matrix(sets[chosen], f"inertia_sets.{chosen}.")
+    return name, mass, S, b, cbar, chosen, inertia
+
+
+def parse_derivative_aircraft(raw, inertia_set=None):
+    """Validate an aircraft file of the ``derivative-table`` kind; see :func:`load_aircraft`."""
+    from .derivative_aero import ENTRIES, SURFACES
+    name, mass, S, b, cbar, chosen, inertia = _common_fields(raw, inertia_set)
+    kind = _get(raw, "aero_model", str)
+    if kind != "derivative-table":
+        raise DataFileError(f"aero_model: must be 'derivative-table' here, got {kind!r}")
+    act = _get(raw, "actuators", dict)
+    surfaces = _get(act, "surfaces", list, "actuators.")
+    if tuple(surfaces) != SURFACES:
+        raise DataFileError(f"actuators.surfaces: must be {list(SURFACES)} for the derivative-table model")
+    per = _get(act, "per_surface", dict, "actuators.")
+    limits, rates, bandwidths = [], [], []
+    for s in surfaces:
+        entry = _get(per, s, dict, "actuators.per_surface.")
+        where = f"actuators.per_surface.{s}."
+        limits.append(math.radians(_positive(entry, "position_limit_deg", where)))
+        rates.append(math.radians(_positive(entry, "rate_limit_deg_s", where)))
+        bandwidths.append(1.0 / _positive(entry, "time_constant_s", where))
+    eng = _get(raw, "engines", dict)
+    if _get(eng, "kind", str, "engines.") != "turbofan":
+        raise DataFileError("engines.kind: must be 'turbofan'")
+    count = _get(eng, "count", int, "engines.")
+    if count < 1:
+        raise DataFileError(f"engines.count: must be at least 1, got {count}")
+    tau = _positive(eng, "time_constant_s", "engines.")
+    t0 = _positive(eng, "static_thrust_per_engine_N", "engines.")
+    lapse = _positive(eng, "density_lapse_exponent", "engines.")
+    xi = math.radians(float(_get(eng, "thrust_inclination_deg", float, "engines.")))
+    arm = float(_get(eng, "thrust_moment_arm_m", float, "engines."))
+    trim_surface = _get(raw, "trim_surface", str)
+    if trim_surface not in ("elevator", "stabilizer"):
+        raise DataFileError(f"trim_surface: must be elevator or stabilizer, got {trim_surface!r}")
+    table = _get(raw, "derivative_table", dict)
+    ratio = _positive(table, "stabilizer_effectiveness_ratio", "derivative_table.")
+    rng = _get(table, "alpha_range_deg", list, "derivative_table.")
+    if len(rng) != 2 or not all(isinstance(v, (int, float)) for v in rng) or not rng[0] < rng[1]:
+        raise DataFileError("derivative_table.alpha_range_deg: must be [low, high] with low < high")
+    conds = _get(table, "conditions", list, "derivative_table.")
+    if not conds:
+        raise DataFileError("derivative_table.conditions: must not be empty")
+    for i, c in enumerate(conds):
+        where = f"derivative_table.conditions[{i}]."
+        if not isinstance(c, dict):
+            raise DataFileError(f"{where[:-1]}: must be an object")
+        _positive(c, "mach", where)
+        h = float(_get(c, "altitude_m", float, where))
+        if not -1000.0 <= h <= 20000.0:
+            raise DataFileError(f"{where}altitude_m: {h!r} is outside -1000..20000 m")
+        for k in ENTRIES:
+            if k not in c:
+                raise DataFileError(f"{where}{k}: missing field (null where the data have none)")
+            v = c[k]
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise DataFileError(f"{where}{k}: must be a finite number or null, got {v!r}")
+    return AircraftData(
+        name=name, mass=mass, inertia=inertia, inertia_set=chosen, S=S, b=b, cbar=cbar,
+        tables={}, aero_reduction={}, prop_radius=0.0, ct_poly=np.zeros(1), cp_poly=np.zeros(1),
+        motor_power_poly=np.zeros(1), engine_time_constant=tau, surfaces=tuple(surfaces),
+        surface_limit=min(limits), surface_rate_limit=min(rates), actuator_bandwidth=min(bandwidths),
+        throttle_range=(0.0, 1.0), source=_get(raw, "source", str), raw=raw,
+        aero_kind=kind, propulsion_kind="turbofan", surface_limits=tuple(limits),
+        surface_rate_limits=tuple(rates), surface_bandwidths=tuple(bandwidths), engine_count=count,
+        static_thrust_per_engine=t0, density_lapse_exponent=lapse, thrust_inclination=xi,
+        thrust_arm=arm, trim_surface=trim_surface, derivative_table=table)
 
 
 def _read_json(path, what):

@@ -37,7 +37,7 @@ import numpy as np
 from .actuators import ActuatorBank, Engine
 from .atmosphere import G0, density
 from .faults import CHANNELS, ChannelFaults, HeldFaults
-from .propulsion import Propulsion
+from .propulsion import propulsion_for
 from .rigid_body import STATE_NAMES as RIGID_STATE_NAMES, RigidBodyModel
 
 SURFACES = CHANNELS[1:]
@@ -76,8 +76,12 @@ class AircraftPlant:
     actuators : ActuatorBank
     engine : Engine
     propulsion : Propulsion
-    state_names, command_names, output_names : tuple of str
+    surfaces : tuple of str, the aircraft's six surfaces (data ``actuators.surfaces``)
+    state_names, command_names, output_names : tuple of str (the module
+        constants for FASER's surfaces; built from ``surfaces`` otherwise)
     """
+
+    surfaces = SURFACES
 
     state_names = STATE_NAMES
     command_names = COMMAND_NAMES
@@ -88,9 +92,17 @@ class AircraftPlant:
         self.rigid_body = RigidBodyModel(data)
         self.actuators = ActuatorBank(data)
         self.engine = Engine(data)
-        self.propulsion = Propulsion(data)
-        if self.actuators.names != SURFACES:
-            raise PlantInputError(f"data.surfaces: {self.actuators.names} must be {SURFACES}")
+        self.propulsion = propulsion_for(data)
+        if len(self.actuators.names) != len(SURFACES):
+            raise PlantInputError(f"data.surfaces: {self.actuators.names} must name {len(SURFACES)} surfaces")
+        # Names of this aircraft's surfaces (the module constants are FASER's; the 747 has a stabiliser).
+        self.surfaces = tuple(self.actuators.names)
+        if self.surfaces != SURFACES:
+            surf_states = tuple("delta_" + s for s in self.surfaces)
+            self.state_names = RIGID_STATE_NAMES + surf_states + ("thrust",)
+            self.command_names = ("thrust_cmd",) + tuple(s + "_cmd" for s in self.surfaces)
+            self.output_names = RIGID_STATE_NAMES + ("gamma",) + surf_states \
+                + tuple(s + "_eff" for s in self.surfaces) + ("thrust", "thrust_eff", "throttle", "nz")
 
     # ------------------------------------------------------------------ set-up
     def initial_state(self, trim):
@@ -111,12 +123,12 @@ class AircraftPlant:
         for key, value in trim.items():
             if key in IDX and key != "thrust" and not key.startswith("delta_"):
                 i = IDX[key]
-            elif key in SURFACES:
-                i = IDX["delta_" + key]
+            elif key in self.surfaces:
+                i = _N_RIGID + self.surfaces.index(key)
             elif key == "thrust":
                 i = _T
             else:
-                known = RIGID_STATE_NAMES + SURFACES + ("thrust",)
+                known = RIGID_STATE_NAMES + self.surfaces + ("thrust",)
                 raise PlantInputError(f"trim.{key}: unknown key; known: {', '.join(known)}")
             try:
                 v = float(value)
@@ -130,7 +142,7 @@ class AircraftPlant:
         if x[_T] < 0.0:
             raise PlantInputError(f"trim.thrust: must be >= 0, got {x[_T]!r} N")
         lim = self.actuators.position_limit
-        for k, name in enumerate(SURFACES):
+        for k, name in enumerate(self.surfaces):
             if abs(x[_N_RIGID + k]) > lim[k]:
                 raise PlantInputError(
                     f"trim.{name}: {x[_N_RIGID + k]!r} rad is outside the position limit +-{lim[k]:.6g} rad")
@@ -138,7 +150,7 @@ class AircraftPlant:
 
     def hold_commands(self, x):
         """Commands (7,) that hold the actuators where state ``x`` has them (thrust, surfaces)."""
-        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        x = self._checked_values(x, N_STATES, "state", self.state_names)
         return np.array([x[_T]] + x[_SURF])
 
     def max_thrust(self, x):
@@ -164,8 +176,8 @@ class AircraftPlant:
             NaN/inf or wrong shape in x, commands or max_thrust, or V <= 0
             (the message names the entry, e.g. ``commands[elevator_cmd]``).
         """
-        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
-        u = self._checked_values(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        x = self._checked_values(x, N_STATES, "state", self.state_names)
+        u = self._checked_values(commands, N_COMMANDS, "commands", self.command_names)
         held = self._held_faults(faults)
         if max_thrust is None:
             max_thrust = self.max_thrust(x)
@@ -208,8 +220,8 @@ class AircraftPlant:
         For a caller that keeps the state as a list between steps (the
         aircraft FMU); arguments, checks and errors as :meth:`step_rk4`.
         """
-        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
-        u = self._checked_values(commands, N_COMMANDS, "commands", COMMAND_NAMES)
+        x = self._checked_values(x, N_STATES, "state", self.state_names)
+        u = self._checked_values(commands, N_COMMANDS, "commands", self.command_names)
         held = self._held_faults(faults)
         if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0.0):
             raise PlantInputError(f"dt: must be a finite positive number, got {dt!r} s")
@@ -233,7 +245,7 @@ class AircraftPlant:
         if not math.isfinite(sum(x)):      # a sum of finite numbers is finite unless it overflows
             for i, v in enumerate(x):
                 if not math.isfinite(v):
-                    raise PlantInputError(f"state[{STATE_NAMES[i]}]: became {v!r} during the step")
+                    raise PlantInputError(f"state[{self.state_names[i]}]: became {v!r} during the step")
         return x
 
     def _f(self, x, T_cmd, u_surf, held, T_max):
@@ -264,7 +276,7 @@ class AircraftPlant:
         nz : load factor along the body -z axis, -qbar S CZ / (m g)
             (1 in level flight; thrust is along body x and does not enter)
         """
-        return dict(zip(OUTPUT_NAMES, self.output_values(x, faults)))
+        return dict(zip(self.output_names, self.output_values(x, faults)))
 
     def output_values(self, x, faults=None):
         """The values of :meth:`outputs` as a list of floats in OUTPUT_NAMES order.
@@ -278,7 +290,7 @@ class AircraftPlant:
         -------
         list of len(OUTPUT_NAMES) float
         """
-        x = self._checked_values(x, N_STATES, "state", STATE_NAMES)
+        x = self._checked_values(x, N_STATES, "state", self.state_names)
         u_air = self._held_faults(faults).apply([x[_T]] + x[_SURF])
         V, alpha, beta, phi, theta, h = x[0], x[1], x[2], x[6], x[7], x[9]
         ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)

@@ -386,3 +386,11 @@ def _brent(f, a, b, fa, fb, xtol, rtol, maxiter=100):
             xcur += delta if sbis > 0.0 else -delta
         fcur = f(xcur)
     raise PropulsionError(f"root finder: no convergence in {maxiter} iterations on [{a:.6g}, {b:.6g}]")
+
+
+def propulsion_for(data):
+    """The propulsion model of an aircraft: :class:`Propulsion` (propeller) or a turbofan model."""
+    if getattr(data, "propulsion_kind", "propeller") == "turbofan":
+        from .turbofan import Turbofan
+        return Turbofan(data)
+    return Propulsion(data)

@@ -53,7 +53,10 @@ class RigidBodyModel:
 
     def __init__(self, data, aero=None):
         self.data = data
-        self.aero = aero if aero is not None else build_aero_model(data)
+        self.aero = aero if aero is not None else _build_aero(data)
+        if hasattr(self.aero, "state_coefficients"):
+            # Coefficients that depend on the flight condition (Mach, altitude), not on alpha alone.
+            self.coefficients = self.aero.state_coefficients
         if hasattr(self.aero, "coefficients"):
             self._aero_coefficients = self.aero.coefficients
         else:
@@ -64,6 +67,10 @@ class RigidBodyModel:
         self.Jinv = np.linalg.inv(self.J)
         self._J = self.J.tolist()
         self._Jinv = self.Jinv.tolist()
+        # Thrust line (data: inclination above body x, nose up; arm below the cg). FASER has neither.
+        xi = float(getattr(data, "thrust_inclination", 0.0))
+        self._thrust_line = (math.cos(xi), math.sin(xi), float(getattr(data, "thrust_arm", 0.0)))
+        self._thrust_offset = self._thrust_line != (1.0, 0.0, 0.0)
 
     def forces_and_moments(self, x, u):
         """Aerodynamic coefficients and dynamic pressure.
@@ -147,6 +154,12 @@ class RigidBodyModel:
         X = qS * CX + T          # body-axis forces, N
         Y = qS * CY
         Z = qS * CZ
+        M = qS * self.cbar * Cm
+        if self._thrust_offset:  # thrust inclined by xi (nose up) along a line z_T below the cg
+            cxi, sxi, z_t = self._thrust_line
+            X = qS * CX + T * cxi
+            Z = qS * CZ - T * sxi
+            M = M + T * z_t
         # Eqs. 33-35 (Eq. 35 gravity corrected, see module docstring).
         Vdot = (X * ca * cb + Y * sb + Z * sa * cb) / m \
             + g * (ct * sp * sb - st * ca * cb + ct * cp * sa * cb)
@@ -156,7 +169,6 @@ class RigidBodyModel:
             + g * (ct * sp * cb + sb * st * ca - ct * cp * sa * sb) / V
         # Moments: J omega_dot = M - omega x (J omega)  (Eq. 29).
         L = qS * self.b * Cl
-        M = qS * self.cbar * Cm
         N = qS * self.b * Cn
         (J11, J12, J13), (J21, J22, J23), (J31, J32, J33) = self._J
         h1 = J11 * p + J12 * q + J13 * r
@@ -180,6 +192,14 @@ class RigidBodyModel:
         hdot = ub * st - vb * sp * ct - wb * cp * ct
         return [Vdot, alphadot, betadot, pdot, qdot, rdot,
                 phidot, thetadot, psidot, hdot, north_dot, east_dot]
+
+
+def _build_aero(data):
+    """The aerodynamic model of the data's kind (``aero_kind``)."""
+    if getattr(data, "aero_kind", "control-affine-tables") == "derivative-table":
+        from .derivative_aero import build_derivative_table_aero
+        return build_derivative_table_aero(data)
+    return build_aero_model(data)
 
 
 def _is_complex(x, u):

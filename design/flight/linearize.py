@@ -21,16 +21,51 @@ LON_INPUTS = ("thrust", "elevator", "symmetric_aileron", "symmetric_flap")
 LAT_STATES = ("beta", "p", "r", "phi")
 LAT_INPUTS = ("antisymmetric_aileron", "antisymmetric_flap", "rudder")
 
+def input_maps(input_names):
+    """Longitudinal and lateral input combinations of an aircraft's inputs.
+
+    Rule (one for every aircraft): thrust, elevator and stabilizer are
+    longitudinal; a pair right_X/left_X gives the longitudinal symmetric_X
+    (both +1) and the lateral antisymmetric_X (left +1, right -1); a pair
+    upper_X/lower_X gives the lateral X (both +1); rudder is lateral.
+
+    Parameters
+    ----------
+    input_names : sequence of str (7,), thrust and the six surfaces
+
+    Returns
+    -------
+    lon_names : tuple of str; lon_map : ndarray (7, n_lon)
+    lat_names : tuple of str; lat_map : ndarray (7, n_lat)
+        column of a derived input = physical input columns @ map
+    """
+    idx = {n: i for i, n in enumerate(input_names)}
+    lon, lat = [], []
+    for name in input_names:
+        if name in ("thrust", "elevator", "stabilizer"):
+            lon.append((name, {name: 1.0}))
+        elif name.startswith("right_") and "left_" + name[6:] in idx:
+            base = name[6:]
+            lon.append(("symmetric_" + base, {name: 1.0, "left_" + base: 1.0}))
+            lat.append(("antisymmetric_" + base, {"left_" + base: 1.0, name: -1.0}))
+        elif name.startswith("upper_") and "lower_" + name[6:] in idx:
+            lat.append((name[6:], {name: 1.0, "lower_" + name[6:]: 1.0}))
+        elif name == "rudder":
+            lat.append((name, {name: 1.0}))
+    lat.sort(key=lambda e: e[0] == "rudder")    # rudder last, as Shin's Section 5.3 orders them
+
+    def matrix(entries):
+        T = np.zeros((len(input_names), len(entries)))
+        for j, (_, weights) in enumerate(entries):
+            for n, w in weights.items():
+                T[idx[n], j] = w
+        return tuple(e[0] for e in entries), T
+    return matrix(lon) + matrix(lat)
+
+
 # Input combinations: column of the derived input = T @ columns of the 7 physical inputs.
-_LON_INPUT_MAP = np.zeros((len(INPUT_NAMES), len(LON_INPUTS)))
-_LON_INPUT_MAP[UIDX["thrust"], 0] = 1.0
-_LON_INPUT_MAP[UIDX["elevator"], 1] = 1.0
-_LON_INPUT_MAP[[UIDX["right_aileron"], UIDX["left_aileron"]], 2] = 1.0
-_LON_INPUT_MAP[[UIDX["right_flap"], UIDX["left_flap"]], 3] = 1.0
-_LAT_INPUT_MAP = np.zeros((len(INPUT_NAMES), len(LAT_INPUTS)))
-_LAT_INPUT_MAP[UIDX["left_aileron"], 0], _LAT_INPUT_MAP[UIDX["right_aileron"], 0] = 1.0, -1.0
-_LAT_INPUT_MAP[UIDX["left_flap"], 1], _LAT_INPUT_MAP[UIDX["right_flap"], 1] = 1.0, -1.0
-_LAT_INPUT_MAP[UIDX["rudder"], 2] = 1.0
+_LON_NAMES, _LON_INPUT_MAP, _LAT_NAMES, _LAT_INPUT_MAP = input_maps(INPUT_NAMES)
+assert _LON_NAMES == LON_INPUTS and _LAT_NAMES == LAT_INPUTS
 
 
 def jacobians(model, x, u):
@@ -61,29 +96,37 @@ def jacobians(model, x, u):
     return A, B
 
 
-def longitudinal(A, B):
-    """(A_lon (4, 4), B_lon (4, 4)) of the full Jacobians; see module docstring."""
+def longitudinal(A, B, input_map=None):
+    """(A_lon (4, 4), B_lon (4, n)) of the full Jacobians; see module docstring.
+
+    ``input_map`` (7, n): an aircraft's map from :func:`input_maps` (default FASER's).
+    """
     idx = [IDX[s] for s in LON_STATES]
-    return A[np.ix_(idx, idx)], B[idx, :] @ _LON_INPUT_MAP
+    return A[np.ix_(idx, idx)], B[idx, :] @ (_LON_INPUT_MAP if input_map is None else input_map)
 
 
-def lateral(A, B):
-    """(A_lat (4, 4), B_lat (4, 3)) of the full Jacobians; see module docstring."""
+def lateral(A, B, input_map=None):
+    """(A_lat (4, 4), B_lat (4, n)) of the full Jacobians; ``input_map`` as in :func:`longitudinal`."""
     idx = [IDX[s] for s in LAT_STATES]
-    return A[np.ix_(idx, idx)], B[idx, :] @ _LAT_INPUT_MAP
+    return A[np.ix_(idx, idx)], B[idx, :] @ (_LAT_INPUT_MAP if input_map is None else input_map)
 
 
 def linearization_record(model, point):
     """JSON-ready linearisation of a :class:`~design.flight.trim.TrimPoint`."""
     A, B = jacobians(model, point.x, point.u)
-    A_lon, B_lon = longitudinal(A, B)
-    A_lat, B_lat = lateral(A, B)
+    names = tuple(getattr(point, "input_names", INPUT_NAMES))
+    if names == INPUT_NAMES:
+        lon_names, lon_map, lat_names, lat_map = LON_INPUTS, None, LAT_INPUTS, None
+    else:
+        lon_names, lon_map, lat_names, lat_map = input_maps(names)
+    A_lon, B_lon = longitudinal(A, B, lon_map)
+    A_lat, B_lat = lateral(A, B, lat_map)
     return {
         "states": list(STATE_NAMES), "state_units": list(STATE_UNITS),
-        "inputs": list(INPUT_NAMES), "input_units": list(INPUT_UNITS),
+        "inputs": list(names), "input_units": list(INPUT_UNITS),
         "A": A.tolist(), "B": B.tolist(),
-        "lon_states": list(LON_STATES), "lon_inputs": list(LON_INPUTS),
+        "lon_states": list(LON_STATES), "lon_inputs": list(lon_names),
         "A_lon": A_lon.tolist(), "B_lon": B_lon.tolist(),
-        "lat_states": list(LAT_STATES), "lat_inputs": list(LAT_INPUTS),
+        "lat_states": list(LAT_STATES), "lat_inputs": list(lat_names),
         "A_lat": A_lat.tolist(), "B_lat": B_lat.tolist(),
     }

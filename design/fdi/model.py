@@ -893,13 +893,16 @@ def add_fdi_model_parser(subparsers):
                     "file format, with a 'scheduling' block that says how to compute each parameter.")
     p.add_argument("--aircraft", default="faser", help="aircraft name or data JSON path (default faser)")
     p.add_argument("--inertia-set", default=None)
-    p.add_argument("--speed", type=finite, default=25.0, help="reference (trim) airspeed, m/s (default 25)")
-    p.add_argument("--altitude", type=finite, default=100.0, help="reference altitude, m (default 100)")
+    p.add_argument("--speed", type=finite, default=None,
+                   help="reference (trim) airspeed, m/s (default 25 for faser, 241 for b747)")
+    p.add_argument("--altitude", type=finite, default=None,
+                   help="reference altitude, m (default 100 for faser, 7000 for b747)")
     e = Envelope()
-    p.add_argument("--speed-range", type=finite, nargs=2, default=list(e.speed), help="envelope, m/s")
-    p.add_argument("--alpha-range", type=finite, nargs=2, default=list(e.alpha), help="envelope, rad")
-    p.add_argument("--altitude-range", type=finite, nargs=2, default=list(e.altitude), help="envelope, m")
-    p.add_argument("--gamma-range", type=finite, nargs=2, default=list(e.gamma), help="envelope, rad")
+    p.add_argument("--speed-range", type=finite, nargs=2, default=None,
+                   help=f"envelope, m/s (default {list(e.speed)} for faser, the FDI paper's 80-300 for b747)")
+    p.add_argument("--alpha-range", type=finite, nargs=2, default=None, help="envelope, rad")
+    p.add_argument("--altitude-range", type=finite, nargs=2, default=None, help="envelope, m")
+    p.add_argument("--gamma-range", type=finite, nargs=2, default=None, help="envelope, rad")
     p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
     p.add_argument("--plot-dir", default=None,
                    help="write the elevator-pulse comparison (nonlinear vs LPV, cf. the paper's Fig. 1) here")
@@ -916,8 +919,15 @@ def run_fdi_model_command(args):
     from models.plant import AircraftPlant
     data = load_aircraft(args.aircraft, inertia_set=args.inertia_set)
     plant = AircraftPlant(data)
-    env = Envelope(tuple(args.speed_range), tuple(args.alpha_range), tuple(args.altitude_range),
-                   tuple(args.gamma_range))
+    if "stabilizer" in plant.surfaces:       # the 747 of the FDI paper: its own inputs and parameters
+        from design.fdi.stabilizer_cli import run_stabilizer_fdi_model
+        return run_stabilizer_fdi_model(args, plant)
+    e = Envelope()
+    args.speed = 25.0 if args.speed is None else args.speed
+    args.altitude = 100.0 if args.altitude is None else args.altitude
+    env = Envelope(*(tuple(e_default if given is None else given) for given, e_default in
+                     ((args.speed_range, e.speed), (args.alpha_range, e.alpha),
+                      (args.altitude_range, e.altitude), (args.gamma_range, e.gamma))))
     model = build_fdi_model(plant.rigid_body, args.speed, args.altitude, env)
     report = approximation_report(model, n_samples=max(1, args.samples))
     d = model.to_dict(created_by="python -m design fdi-model")

@@ -38,9 +38,11 @@ class FmuSpec:
     Attributes
     ----------
     key : str, short name (``aircraft``, ``fault_injector``, ...)
-    script : str, file name in fmus/pythonfmu/slaves/ (unique module name)
+    script : str, file name in fmus/pythonfmu/slaves/ of the module holding the slave class; also the
+        file name of the FMU's entry script (a unique top-level module name, see fmus.pythonfmu.build)
     model_identifier : str, the slave class name (unique)
-    fmus_modules : tuple of str, modules of the fmus package the slave imports (paths relative to fmus/)
+    fmus_modules : tuple of str, modules of the fmus package the slave imports (paths relative to fmus/;
+        the slave's own module is added by fmus.pythonfmu.build.vendored_modules)
     design_modules : tuple of str, modules of the design package the slave imports (paths relative to design/)
         (every FMU carries the union of these over all specs, see vendored_modules)
     artifacts : tuple of (resource name, artifact file name in the artifacts folder)
@@ -67,6 +69,7 @@ DESIGN_STEPS = {
 
 FMU_SPECS = (
     FmuSpec("aircraft", "aircraft_fmu.py", "AircraftFmu",
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
             description="nonlinear aircraft with actuators, engine and fault inputs"),
     FmuSpec("fault_injector", "fault_injector_fmu.py", "FaultInjectorFmu",
             description="timed actuator faults as parameters"),
@@ -79,6 +82,7 @@ FMU_SPECS = (
             artifacts=(("polytopic.json", "polytopic.json"),),
             description="gain-scheduled (GS-dsc) state feedback of the polytopic design"),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
             design_modules=("fdi/filter_bank.py", "fdi/model.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),

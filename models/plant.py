@@ -69,6 +69,9 @@ class AircraftPlant:
     Parameters
     ----------
     data : AircraftData
+    aero : AeroModel, optional
+        ``models.aero.build_aero_model(data)`` when already built (it is
+        immutable and may be shared); built here otherwise.
 
     Attributes
     ----------
@@ -87,9 +90,9 @@ class AircraftPlant:
     command_names = COMMAND_NAMES
     output_names = OUTPUT_NAMES
 
-    def __init__(self, data):
+    def __init__(self, data, aero=None):
         self.data = data
-        self.rigid_body = RigidBodyModel(data)
+        self.rigid_body = RigidBodyModel(data, aero=aero)
         self.actuators = ActuatorBank(data)
         self.engine = Engine(data)
         self.propulsion = propulsion_for(data)

@@ -208,14 +208,20 @@ class SchedulingFunction:
                         for piece in np.asarray(spline.coefficients, float)]
 
     @classmethod
-    def from_block(cls, block):
-        """Rebuild from the ``scheduling`` block of a model file (loads the aircraft data it names)."""
+    def from_block(cls, block, aero=None):
+        """Rebuild from the ``scheduling`` block of a model file.
+
+        ``aero`` is the aerodynamic model of the aircraft the block names
+        (``models.aero.build_aero_model`` of its data) when the caller has it;
+        otherwise the aircraft data are loaded and the model is built here.
+        """
         from models.aircraft_data import load_aircraft
         from models.aero import build_aero_model
         try:
-            data = load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set"))
+            if aero is None:
+                aero = build_aero_model(load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set")))
             const = block["constants"]
-            sched = cls(build_aero_model(data), const["mass_kg"], const["S_m2"])
+            sched = cls(aero, const["mass_kg"], const["S_m2"])
         except KeyError as err:
             raise FDIModelError(f"scheduling.{err.args[0]}: missing key") from None
         if list(block.get("parameters_order", PARAMETERS)) != list(PARAMETERS):

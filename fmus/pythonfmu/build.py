@@ -14,7 +14,6 @@ import tempfile
 from fmus.components import FMU_SPECS, REPO_ROOT, FmuBuildError, aircraft_config
 from fmus.packaging import normalize_zip, sha256_of, validate
 
-SLAVES_DIR = os.path.join(REPO_ROOT, "fmus", "pythonfmu", "slaves")
 HOST_REQUIREMENTS = ("numpy", "scipy")
 
 
@@ -58,9 +57,34 @@ def vendored_modules():
     """
     fm, dm = [], []
     for spec in FMU_SPECS:
-        fm += [m for m in spec.fmus_modules if m not in fm]
+        fm += [m for m in spec.fmus_modules + (slave_module(spec),) if m not in fm]
         dm += [m for m in spec.design_modules if m not in dm]
     return tuple(fm), tuple(dm)
+
+
+def slave_module(spec):
+    """Path (relative to fmus/) of the module holding the slave class of ``spec``."""
+    return f"pythonfmu/slaves/{spec.script}"
+
+
+def entry_script(spec):
+    """Text of the FMU's entry script: it binds nothing but the slave class.
+
+    pythonfmu 0.7.0's binary runs this script again at every
+    ``fmi2Instantiate`` (``findClass``) in the module's globals with fresh
+    locals, and keeps a list of the class hierarchy of every class those
+    locals hold without ever releasing it. A class *defined* in the script
+    would be a new class object at every instantiation, kept alive by that
+    list (8-57 KB per instantiation); imported, it is the same object every
+    time. ``keep_module_globals`` balances the binary's release of the
+    module's globals (see :mod:`fmus.pythonfmu.slave_base`).
+    """
+    module = "fmus." + slave_module(spec)[:-3].replace("/", ".")
+    return (f'"""pythonfmu entry script of {spec.model_identifier}: the class is {module}.{spec.model_identifier}.\n\n'
+            f'Written by fmus.pythonfmu.build.entry_script; binds nothing else (see there).\n"""\n'
+            "from fmus.pythonfmu.slave_base import keep_module_globals\n\n"
+            "keep_module_globals(globals())\n\n"
+            f"from {module} import {spec.model_identifier}\n")
 
 
 def stage_resources(spec, stage_dir, artifact_paths, aircraft="faser", substeps=1):
@@ -102,12 +126,7 @@ def _warn_threshold_calibration(path, log=sys.stderr):
             rate = json.load(fh).get("created_by", {}).get("options", {}).get("decay_rate")
     except (OSError, ValueError):
         return
-    from importlib import import_module
-    sys.path.insert(0, SLAVES_DIR)
-    try:
-        expected = import_module("fdi_filter_bank_fmu").THRESHOLDS_MEASURED_FOR_DECAY_RATE
-    finally:
-        sys.path.remove(SLAVES_DIR)
+    from fmus.pythonfmu.slaves.fdi_filter_bank_fmu import THRESHOLDS_MEASURED_FOR_DECAY_RATE as expected
     if rate != expected and log is not None:
         log.write(f"fmus build: warning: {path} was designed with decay rate {rate!r}; the FDI FMU's default "
                   f"thresholds were measured for {expected}: set thresholds in the scenarios ([fdi] thresholds)\n")
@@ -131,11 +150,18 @@ def build_fmu(spec, out_dir, artifact_paths, aircraft="faser", substeps=1):
         os.makedirs(stage)
         project_files = stage_resources(spec, stage, artifact_paths, aircraft, substeps)
         raw_dir = os.path.join(tmp, "raw")
+        entry_dir = os.path.join(tmp, "entry")
+        os.makedirs(entry_dir)
+        script = os.path.join(entry_dir, spec.script)
+        with open(script, "w") as fh:
+            fh.write(entry_script(spec))
         try:
-            raw = FmuBuilder.build_FMU(os.path.join(SLAVES_DIR, spec.script), dest=raw_dir,
-                                       project_files=project_files)
+            raw = FmuBuilder.build_FMU(script, dest=raw_dir, project_files=project_files)
         except Exception as err:     # pythonfmu instantiates the slave: report what it said
             raise FmuBuildError(f"{spec.key}: pythonfmu build failed: {type(err).__name__}: {err}") from None
+        finally:                     # the builder leaves the script's folder on sys.path
+            while entry_dir in sys.path:
+                sys.path.remove(entry_dir)
         target = os.path.join(out_dir, f"{spec.model_identifier}.fmu")
         normalize_zip(str(raw), target)
     problems = validate(target)

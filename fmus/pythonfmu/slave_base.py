@@ -33,12 +33,14 @@ set-up (bad parameters) log the message and raise (``fmi2Fatal``) through
 that the host process crashes later in the garbage collector.
 """
 import ctypes
+import functools
 import hashlib
 import json
 import math
 import os
 import sys
 import uuid
+import weakref
 from operator import itemgetter
 from xml.etree.ElementTree import Element, SubElement
 
@@ -66,7 +68,6 @@ CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
              "output": Fmi2Causality.output, "local": Fmi2Causality.local}
 
 
-_KEPT_MODULE_GLOBALS = []
 _COMPENSATED_FATALS = []     # instance names whose references were compensated, for tests
 
 
@@ -85,17 +86,43 @@ def pin_before_fatal(slave):
     object twice): after both releases the counts are where a normal
     instance's are after ``fmi2FreeInstance``, and the instance is freed then.
     """
-    for obj in (slave, type(slave), slave.log_queue):
+    for obj in (slave, type(slave), slave.binary_log_queue()):
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
     _COMPENSATED_FATALS.append(slave.instance_name)
 
 
+class InstanceLogQueue(list):
+    """The log list pythonfmu's binary holds for one slave instance; freeing it releases the instance.
+
+    pythonfmu 0.7.0's ``fmi2FreeInstance`` drops its references to the slave
+    and to the list it drains the slave's log messages from
+    (``_get_log_queue``) and calls no Python method. A slave is tied up in
+    reference cycles (its variables' getters and setters are closures over
+    it), so without help it would live on, with its plant, arrays and
+    artifacts, until the garbage collector's next full collection: in a
+    process with a large heap that can be hundreds of freed instances later.
+    :meth:`ProjectSlave._get_log_queue` hands the binary an
+    ``InstanceLogQueue`` whose only strong reference is the binary's (the
+    slave keeps a weak proxy to log into); when the binary lets it go
+    (``fmi2FreeInstance``, or ``fmi2Reset``, which replaces the instance) its
+    ``__del__`` calls :meth:`ProjectSlave.release`, and the instance is freed
+    there and then.
+    """
+
+    __slots__ = ("owner", "__weakref__")
+
+    def __del__(self):
+        owner, self.owner = self.owner, None
+        if owner is not None:
+            owner.release()
+
+
 def keep_module_globals(namespace):
-    """Hold one more reference to a slave script's module globals; call it at the script's top level.
+    """Take one more reference to a slave entry script's module globals; call it at the script's top level.
 
     Works around a reference-counting bug of pythonfmu 0.7.0's FMU binary
     (``findClass`` in ``PySlaveInstance.cpp``): at every ``fmi2Instantiate``
-    it executes the slave script again with the module's globals
+    it executes the entry script again with the module's globals
     (``PyModule_GetDict``, a *borrowed* reference) and then calls
     ``Py_DECREF`` on that dict. Each instantiation thus drops one reference
     the binary never took; after a few instantiations in one process the
@@ -103,9 +130,28 @@ def keep_module_globals(namespace):
     (``AttributeError: module has no attribute '<class>'``) or crashes. The
     script's top level runs once per import and once per instantiation, so
     one reference taken here per execution balances the binary's extra
-    decrement.
+    decrement. The reference is taken with ``Py_IncRef`` and not stored
+    (a stored one would grow a list by one entry per instantiation).
     """
-    _KEPT_MODULE_GLOBALS.append(namespace)
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(namespace))
+
+
+def drop_repeated_resources_path(resources):
+    """Remove the copy of ``resources`` that pythonfmu 0.7.0 puts in front of ``sys.path`` at each instantiation.
+
+    The binary's ``PySlaveInstance`` constructor inserts the FMU's resources
+    folder at ``sys.path[0]`` at every ``fmi2Instantiate`` and never removes
+    it: 1000 instantiations leave 1000 copies, and every import that misses
+    looks through all of them. Called from :class:`ProjectSlave`'s
+    constructor (which the binary runs right after the insertion): when the
+    first entry is ``resources`` and ``resources`` is also further down, the
+    first one goes (the folder stays on the path once, for the imports the
+    slave makes later). The string object itself stays allocated (about 100
+    bytes per instantiation: the binary holds a reference it never releases).
+    """
+    path = sys.path
+    if path and path[0] == resources and resources in path[1:]:
+        del path[0]
 
 
 class SlaveConfigurationError(ValueError):
@@ -178,6 +224,7 @@ class ProjectSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        drop_repeated_resources_path(self.resources)
         self._units = {}            # value reference -> unit
         self._feedthrough = {}      # output name -> tuple of input names (direct feedthrough)
         self._initial_deps = {}     # output name -> tuple of input/parameter names, or None (all)
@@ -187,6 +234,25 @@ class ProjectSlave(Fmi2Slave):
         self.project_code_warnings = []
         self._accessor_cache = {}
         self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
+
+    # ------------------------------------------------------------------ life cycle
+    def _get_log_queue(self):
+        """The list the binary drains log messages from: an :class:`InstanceLogQueue` (see there)."""
+        queue = InstanceLogQueue(self.log_queue)      # messages logged before the binary asked
+        queue.owner = self
+        self._binary_queue = weakref.ref(queue)
+        self.log_queue = weakref.proxy(queue)
+        return queue
+
+    def binary_log_queue(self):
+        """The list object the binary holds (the log list itself before the binary asked for it)."""
+        ref = self.__dict__.get("_binary_queue")
+        queue = ref() if ref is not None else None
+        return queue if queue is not None else self.log_queue
+
+    def release(self):
+        """Drop everything the instance holds, breaking its reference cycles (at ``fmi2FreeInstance``)."""
+        self.__dict__.clear()
 
     # ------------------------------------------------------------------ variables
     def add_real(self, name, causality, unit, description, getter, setter=None, start=None,
@@ -416,21 +482,18 @@ class ProjectSlave(Fmi2Slave):
             manifest = self.load_json_resource(MANIFEST)
         except SlaveConfigurationError:
             return warnings
-        for module in list(sys.modules.values()):
-            name = getattr(module, "__name__", "")
+        for name, module in list(sys.modules.items()):
+            if name.partition(".")[0] not in PROJECT_PACKAGES:
+                continue
             path = getattr(module, "__file__", None)
-            if not path or name.split(".")[0] not in PROJECT_PACKAGES:
+            if not path:
                 continue
             rel = name.replace(".", "/") + ("/__init__.py" if path.endswith("__init__.py") else ".py")
             expected = manifest.get("files", {}).get(rel)
             if expected is None:
                 continue
-            try:
-                with open(path, "rb") as fh:
-                    digest = hashlib.sha256(fh.read()).hexdigest()
-            except OSError:
-                continue
-            if digest != expected:
+            digest = _loaded_file_digest(path)
+            if digest is not None and digest != expected:
                 warnings.append(f"{rel}: the loaded copy ({path}) differs from this FMU's resources copy; "
                                 f"rebuild the FMUs (python -m fmus build)")
         for w in warnings:
@@ -500,6 +563,16 @@ class ProjectSlave(Fmi2Slave):
                     with open(path, "rb") as fh:
                         h.update(fh.read())
         return uuid.uuid5(_GUID_NAMESPACE, h.hexdigest())
+
+
+@functools.lru_cache(maxsize=None)
+def _loaded_file_digest(path):
+    """sha256 of a loaded module's file (None if unreadable), once per process: the code loaded does not change."""
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()
+    except OSError:
+        return None
 
 
 def _unknown(parent, index, dep_indices, names):

@@ -29,17 +29,13 @@ message naming the input.
 The resources folder carries ``models/`` (with the aircraft data), this
 script, ``fmus/slave_base.py`` and ``artifacts/aircraft.json``.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.shared_models import aircraft_plant
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 import numpy as np
 
-from models.aircraft_data import load_aircraft
 from models.faults import CHANNEL_UNITS, CHANNELS, ChannelFaults, FaultError
-from models.plant import (COMMAND_NAMES, COMMAND_UNITS, OUTPUT_NAMES, STATE_NAMES, STATE_UNITS,
-                          AircraftPlant, PlantInputError)
+from models.plant import COMMAND_NAMES, COMMAND_UNITS, OUTPUT_NAMES, STATE_NAMES, STATE_UNITS, PlantInputError
 
 OUTPUT_UNITS = {name: unit for name, unit in zip(STATE_NAMES, STATE_UNITS)}
 OUTPUT_UNITS.update({"gamma": "rad", "throttle": "1", "nz": "1", "thrust": "N", "thrust_eff": "N"})
@@ -69,7 +65,7 @@ for _s in CHANNELS[1:]:
 FAULT_FIELDS = ("effectiveness", "bias", "additive")
 
 
-class AircraftFmu(Fmi2Slave):
+class AircraftFmu(ProjectSlave):
     """FASER aircraft: nonlinear plant with actuators, engine and fault inputs (pythonfmu slave)."""
 
     description = ("Nonlinear 6-DOF aircraft with first-order rate/position-limited surface actuators, "
@@ -78,7 +74,7 @@ class AircraftFmu(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         config = self.load_json_resource("artifacts", "aircraft.json")
-        self.plant = AircraftPlant(load_aircraft(config["aircraft"]))
+        self.plant = aircraft_plant(config["aircraft"])
         x0 = np.asarray(config["initial_state"], dtype=float)
         self.substeps = int(config.get("substeps", 1))
         self.x0 = [float(v) for v in x0]

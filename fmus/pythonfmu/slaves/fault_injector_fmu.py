@@ -28,10 +28,7 @@ initialisation (and during initialisation mode, from the slots as set so
 far) those of the start time. Bad slot parameters fail
 ``fmi2ExitInitializationMode`` with a logged message naming the parameter.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 from models.faults import CHANNEL_UNITS, CHANNELS, FAULT_KINDS, FaultError, FaultSchedule, TimedFault
 
@@ -42,7 +39,7 @@ KIND_CODES = ", ".join(f"{i + 1} {k}" for i, k in enumerate(FAULT_KINDS))
 OUTPUT_FIELDS = ("effectiveness", "stuck", "bias", "additive", "active")    # per channel, in this order
 
 
-class FaultInjectorFmu(Fmi2Slave):
+class FaultInjectorFmu(ProjectSlave):
     """Timed actuator faults (pythonfmu slave)."""
 
     description = ("Timed actuator faults (loss of effectiveness, stuck, bias, additive) given as parameters; "

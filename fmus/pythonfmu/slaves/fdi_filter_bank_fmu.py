@@ -60,10 +60,8 @@ Cost: rho, y, u and the outputs of a communication point are computed once
 (when the master first reads an output or steps) and kept until an input or
 a parameter is set or the state moves; ``do_step`` reuses them.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.shared_models import aircraft_plant
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 from operator import itemgetter
 
@@ -71,9 +69,8 @@ import numpy as np
 
 from design.fdi.filter_bank import FilterBank
 from design.fdi.model import SchedulingFunction
-from models.aircraft_data import load_aircraft
 from models.atmosphere import density
-from models.plant import OUTPUT_NAMES as PLANT_OUTPUTS, SURFACES, AircraftPlant
+from models.plant import OUTPUT_NAMES as PLANT_OUTPUTS, SURFACES
 
 #: Default alarm thresholds (rad for the elevator residual, N for thrust), measured, not designed,
 #: for the bank that ``python -m fmus build`` designs (``python -m design fdi ... --decay-rate 1.0``,
@@ -94,7 +91,7 @@ def plant_signal(name, plant_outputs):
     return f"delta_{name}" if f"delta_{name}" in plant_outputs else name
 
 
-class FdiFilterBankFmu(Fmi2Slave):
+class FdiFilterBankFmu(ProjectSlave):
     """Geometric LPV FDI filter bank (pythonfmu slave)."""
 
     description = ("Geometric LPV FDI filter bank (Szaszi et al.): one residual per actuator fault, blind to "
@@ -105,7 +102,9 @@ class FdiFilterBankFmu(Fmi2Slave):
         bank = self.load_json_resource("artifacts", "fdi_filters.json")
         model = self.load_json_resource("artifacts", "fdi_model.json")
         self.bank = FilterBank(bank)
-        self.scheduling = SchedulingFunction.from_block(model["scheduling"])
+        block = model["scheduling"]
+        plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # the nominal actuators, engine
+        self.scheduling = SchedulingFunction.from_block(block, aero=plant.rigid_body.aero)
         units = dict(zip(model["outputs"], model.get("output_units", [])))
         units.update(zip(model["inputs"], model.get("input_units", [])))
         fault_units = {f["name"]: f.get("units", "1") for f in model.get("faults", [])}
@@ -139,8 +138,6 @@ class FdiFilterBankFmu(Fmi2Slave):
         if "V" not in self.input_names or "h" not in self.input_names:
             raise ValueError("outputs: the nominal engine model needs V and h among the measured signals")
         self.v_index, self.h_index = self.input_names.index("V"), self.input_names.index("h")
-        plant = AircraftPlant(load_aircraft(model["scheduling"]["aircraft"],
-                                            inertia_set=model["scheduling"].get("inertia_set")))
         self.actuators, self.engine, self.propulsion = plant.actuators, plant.engine, plant.propulsion
         self.channels = []            # per model input: ("surface", index in SURFACES) | ("thrust", None) | None
         for name in self.u_model:

@@ -20,10 +20,7 @@ start values: the design's reference trim); outputs ``thrust_cmd``,
 ``schedule_clipped`` (Boolean: (h, V) outside the design region, clipped).
 There is no reference input: it regulates the aircraft to the trim.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.slave_base import ProjectSlave
 
 import numpy as np
 
@@ -41,7 +38,7 @@ TRIM = (("V", "m/s", "speed_m_s"), ("alpha", "rad", "alpha_rad"), ("theta", "rad
         ("elevator", "rad", "elevator_rad"), ("thrust", "N", "thrust_N"))
 
 
-class GainScheduledControllerFmu(Fmi2Slave):
+class GainScheduledControllerFmu(ProjectSlave):
     """Gain-scheduled (GS-dsc) state feedback, longitudinal and lateral (pythonfmu slave)."""
 
     description = ("Gain-scheduled state feedback u = -F(h, V) x of Fujimori's descriptor polytopic design "

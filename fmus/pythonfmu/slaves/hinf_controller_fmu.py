@@ -5,13 +5,10 @@ variables and the timing. Inputs are the artifact's ``inputs`` (references
 ``<signal>_ref`` and measured aircraft signals, same names as the aircraft
 FMU outputs); outputs its ``outputs`` (``thrust_cmd``, ``elevator_cmd``).
 """
-from fmus.pythonfmu.lti_slave import LtiControllerSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.lti_slave import LtiControllerSlave
 
 
-class HinfControllerFmu(Fmi2Slave):
+class HinfControllerFmu(LtiControllerSlave):
     """H-infinity controller (pythonfmu slave)."""
 
     description = "H-infinity longitudinal controller: continuous LTI, exact ZOH step inside the FMU"

@@ -69,9 +69,9 @@ class AircraftPlant:
     Parameters
     ----------
     data : AircraftData
-    aero : AeroModel, optional
-        ``models.aero.build_aero_model(data)`` when already built (it is
-        immutable and may be shared); built here otherwise.
+    aero : optional
+        The aerodynamic model ``RigidBodyModel(data).aero`` when already
+        built (it is immutable and may be shared); built here otherwise.
 
     Attributes
     ----------

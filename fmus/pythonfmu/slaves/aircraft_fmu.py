@@ -26,8 +26,9 @@ A NaN or infinite input, an effectiveness outside [0, 1] or a state that
 turns non-finite fails the step (fmi2Discard) with a logged fmi2Error
 message naming the input.
 
-The resources folder carries ``models/`` (with the aircraft data), this
-script, ``fmus/slave_base.py`` and ``artifacts/aircraft.json``.
+The resources folder carries ``models/`` (with the aircraft data), the
+project code of every FMU (this module among it), the entry script that
+imports this class and ``artifacts/aircraft.json``.
 """
 from fmus.pythonfmu.shared_models import aircraft_plant
 from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput

@@ -80,7 +80,9 @@ class AircraftData:
     surface_limits, surface_rate_limits, surface_bandwidths : tuple of 6 float or None
         per-surface position limit (rad), rate limit (rad/s) and lag corner
         frequency (rad/s); None: every surface takes surface_limit,
-        surface_rate_limit, actuator_bandwidth
+        surface_rate_limit, actuator_bandwidth (which, when the per-surface
+        values are given, are the elevator's: code that takes one lag, such
+        as the H-infinity design plant, takes the elevator's)
     engine_count : int, engines sharing the thrust command (thrust is their total)
     static_thrust_per_engine : float, N (turbofan); density_lapse_exponent : float (turbofan)
     thrust_inclination : float, rad, thrust line above the body x axis (nose up)
@@ -282,7 +284,7 @@ def parse_derivative_aircraft(raw, inertia_set=None):
         name=name, mass=mass, inertia=inertia, inertia_set=chosen, S=S, b=b, cbar=cbar,
         tables={}, aero_reduction={}, prop_radius=0.0, ct_poly=np.zeros(1), cp_poly=np.zeros(1),
         motor_power_poly=np.zeros(1), engine_time_constant=tau, surfaces=tuple(surfaces),
-        surface_limit=min(limits), surface_rate_limit=min(rates), actuator_bandwidth=min(bandwidths),
+        surface_limit=limits[0], surface_rate_limit=rates[0], actuator_bandwidth=bandwidths[0],
         throttle_range=(0.0, 1.0), source=_get(raw, "source", str), raw=raw,
         aero_kind=kind, propulsion_kind="turbofan", surface_limits=tuple(limits),
         surface_rate_limits=tuple(rates), surface_bandwidths=tuple(bandwidths), engine_count=count,

@@ -147,6 +147,30 @@ def main(path):
                     "(rho/rho0)^0.75 with T0 200 kN (JT9D class, an assumption: CR-2144 has no thrust data); "
                     "throttle = thrust / full-throttle thrust."},
         "trim_surface": "stabilizer",
+        "controller": {
+            "note": "Design choices of the H-infinity controller (design/control/hinf.py) for this aircraft: the FDI "
+                    "paper's point (7000 m, 241 m/s), its five measurements (gamma, Vdot/g, theta, q, V), the "
+                    "elevator held at its trim elevator 0.0348 rad (the stabiliser trims), and weights for its "
+                    "settling-time targets, 15 s in gamma and 45 s in V (the paper's weights, in Ganguli et al., "
+                    "are not reproduced there).",
+            "reference": {"speed_m_s": 241.0, "altitude_m": 7000.0},
+            "held": {"elevator": 0.0348},
+            "acceleration": True,
+            "check_duration_s": 150.0,
+            "weights": {
+                "reference_scaling": {"gamma_rad": 0.05, "speed_m_s": 10.0,
+                                      "why": "the commands flown: 0.05 rad climb, 10 m/s speed step"},
+                "ideal_model_gamma": {"omega_rad_s": 0.35, "zeta": 0.9,
+                                      "why": "second order settling (2 %) in about 13 s, inside the 15 s target"},
+                "ideal_model_speed": {"tau_s": 10.0, "why": "first order settling (2 %) in 39 s, inside the 45 s target"},
+                "performance_gamma": {"bandwidth_rad_s": 0.3, "why": "near-integral action below 0.3 rad/s"},
+                "performance_speed": {"bandwidth_rad_s": 0.1, "why": "near-integral action below 0.1 rad/s"},
+                "performance_scaling": {"gamma_rad": 0.05, "speed_m_s": 10.0, "why": "as the command scaling"},
+                "control_thrust": {"per_N": 3.0e-6, "why": "330 kN of thrust (about two thirds of what the four "
+                                                           "engines give at 7000 m) counts as a unit effort; "
+                                                           "1e-5 leaves the speed channel too slow (71 s)"},
+                "input_disturbance": {"thrust_N": 5000.0, "why": "thrust disturbance about 3 % of trim thrust"},
+                "noise": {"Vdot_g": 0.005, "why": "accelerometer noise, 0.005 g; the other sensors as FASER's"}}},
         "derivative_table": {
             "scheme": "each entry linear in Mach along each tabulated altitude (0, 6096, 12192 m) through the "
                       "conditions that have it, constant beyond the end conditions; then linear in altitude between "

@@ -97,8 +97,10 @@ def add_hinf_parser(subparsers):
                     "the nonlinear plant and write the lti-controller artifact.")
     p.add_argument("--aircraft", default="faser")
     p.add_argument("--inertia-set", default=None)
-    p.add_argument("--speed", type=finite, default=25.0, help="trim airspeed, m/s (default 25)")
-    p.add_argument("--altitude", type=finite, default=100.0, help="trim altitude, m (default 100)")
+    p.add_argument("--speed", type=finite, default=None,
+                   help="trim airspeed, m/s (default: the data file's controller reference, else 25)")
+    p.add_argument("--altitude", type=finite, default=None,
+                   help="trim altitude, m (default: the data file's controller reference, else 100)")
     p.add_argument("-o", "--output", required=True, help="controller artifact to write (JSON)")
     p.add_argument("--plot-dir", default=None, help="write hinf_steps.png here")
     p.add_argument("--no-nonlinear-check", action="store_true", help="skip the nonlinear closed-loop steps")
@@ -110,10 +112,20 @@ def run_hinf_command(args):
     """Body of ``python -m design hinf`` (raises ValueError subclasses with one-line messages)."""
     import json
     import os
+    from design.control.hinf import aircraft_controller_options
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     plant = AircraftPlant(load_aircraft(args.aircraft, inertia_set=args.inertia_set))
-    d = design_hinf_controller(plant.rigid_body, args.speed, args.altitude)
+    opts = aircraft_controller_options(plant.data)
+    ref = opts.get("reference", {})
+    args.speed = ref.get("speed_m_s", 25.0) if args.speed is None else args.speed
+    args.altitude = ref.get("altitude_m", 100.0) if args.altitude is None else args.altitude
+    if opts:
+        d = design_hinf_controller(plant.rigid_body, args.speed, args.altitude, opts.get("weights"),
+                                   held=opts.get("held"), acceleration=bool(opts.get("acceleration")),
+                                   step_duration=float(opts.get("check_duration_s", 60.0)))
+    else:
+        d = design_hinf_controller(plant.rigid_body, args.speed, args.altitude)
     poles = d["closed_loop_poles"]
     print(f"H-infinity controller at {args.speed:g} m/s, {args.altitude:g} m: {d['artifact']['states']} states, "
           f"gamma_opt {d['gamma_opt']:.4g}, used {d['gamma']:.4g}")
@@ -131,7 +143,7 @@ def run_hinf_command(args):
         print(f"  linear {name}: settling {s['settling_time_2pct_s']:.2f} s, overshoot "
               f"{100 * s['overshoot_fraction']:.1f} %, peak cross {s['peak_cross']:.4g}")
     if not args.no_nonlinear_check:
-        nl = nonlinear_step_check(d["artifact"], plant)
+        nl = nonlinear_step_check(d["artifact"], plant, t_final=float(opts.get("check_duration_s", 60.0)))
         for name, s in nl.items():
             print(f"  nonlinear {name}: final error {s['final_error']:.3g}, settling {s['settling_time_2pct_s']:.2f} s, "
                   f"peak cross {s['peak_cross']:.4g}")

@@ -14,6 +14,7 @@ FMU harness can reproduce it to rounding)::
         faults_k = scenario schedule at t_k            (held over the step)
         y_k      = plant.outputs(x_k, faults_k)        (dict of measured signals)
         c_k      = [gamma_ref(t_k), speed_ref(t_k), y_k.gamma, y_k.V, y_k.q, y_k.theta]
+                   (+ Vdot_g = V-dot(x_k) / g when the controller measures it, the 747)
         u_k      = controller output C xc_k + D (c_k - in_off) + out_off   (thrust_cmd, elevator_cmd)
         rho_k    = scheduling(y_k.V, y_k.alpha, y_k.theta, y_k.h)
         yf_k, uf_k = filter outputs [V, alpha, q, theta, h] and inputs
@@ -24,8 +25,9 @@ FMU harness can reproduce it to rounding)::
         w_{k+1}  = exact ZOH of w' = N(rho_k) w - G(rho_k) yf_k + F(rho_k) uf_k over dt
                    (rho_k, yf_k, uf_k held; one expm of the augmented matrix)
 
-Initial state: the plant at the controller's trim, controller state 0,
-filter states w_0 = P x_0 (residuals start at 0).
+Initial state: the plant at the controller's trim (with its stabiliser,
+when it has one, held there by its command), controller state 0, filter
+states w_0 = P x_0 (residuals start at 0).
 
 Thresholds (:func:`thresholds_from_run`): for each residual,
 threshold = max(``factor`` x max |r(t)| over a fault-free run of the
@@ -47,7 +49,8 @@ import numpy as np
 
 from models.faults import FaultSchedule, TimedFault
 
-FILTER_INPUT_SIGNALS = {"elevator": "delta_elevator", "thrust": "thrust", "fictitious": 1.0}
+FILTER_INPUT_SIGNALS = {"elevator": "delta_elevator", "stabilizer": "delta_stabilizer", "thrust": "thrust",
+                        "fictitious": 1.0}
 """Where each filter input comes from: a plant output name, or a constant (the fictitious input)."""
 LOGGED = ("V", "alpha", "q", "theta", "h", "gamma", "delta_elevator", "thrust", "elevator_eff", "thrust_eff")
 
@@ -256,12 +259,15 @@ def simulate_closed_loop(controller, filter_bank, plant, scenario, scheduling, p
         filter_bank = load_bank(filter_bank)
     trim = controller.artifact["trim"]
     needed = ("gamma_ref", "speed_ref", "gamma", "V", "q", "theta")
-    if list(controller.inputs) != list(needed):
-        raise ClosedLoopError(f"controller.inputs: expected {list(needed)}, got {controller.inputs}")
+    accel = list(controller.inputs) == list(needed) + ["Vdot_g"]
+    if list(controller.inputs) != list(needed) and not accel:
+        raise ClosedLoopError(f"controller.inputs: expected {list(needed)} (+ Vdot_g), got {controller.inputs}")
     if list(controller.outputs) != ["thrust_cmd", "elevator_cmd"]:
         raise ClosedLoopError(f"controller.outputs: expected ['thrust_cmd', 'elevator_cmd'], got {controller.outputs}")
     init = {"V": trim["speed_m_s"], "h": trim["altitude_m"], "alpha": trim["alpha_rad"],
             "theta": trim["theta_rad"], "elevator": trim["elevator_rad"], "thrust": trim["thrust_N"]}
+    if trim.get("stabilizer_rad") is not None:
+        init["stabilizer"] = trim["stabilizer_rad"]
     x = plant.initial_state(init)
     xc = controller.initial_state()
     gamma0, V0 = trim["gamma_rad"], trim["speed_m_s"]
@@ -293,7 +299,10 @@ def simulate_closed_loop(controller, filter_bank, plant, scenario, scheduling, p
     faults_true = {"elevator": np.empty(n), "thrust": np.empty(n)}
     w = None
     violation = 0.0
-    commands = np.zeros(7)
+    commands = np.array(plant.hold_commands(x), float) if hasattr(plant, "hold_commands") else np.zeros(7)
+    commands[3:] = 0.0     # lateral surfaces centred; thrust and elevator are set by the controller each step
+    if accel:
+        from models.atmosphere import G0
     for k in range(n):
         tk = t[k]
         faults = sched.at(tk)
@@ -304,6 +313,8 @@ def simulate_closed_loop(controller, filter_bank, plant, scenario, scheduling, p
         faults_true["thrust"][k] = y["thrust_eff"] - y["thrust"]
         c = np.array([gamma0 + scenario.gamma_offset(tk), V0 + scenario.speed_offset(tk),
                       y["gamma"], y["V"], y["q"], y["theta"]])
+        if accel:      # V-dot does not depend on the commands (actuators are states)
+            c = np.append(c, plant.derivatives(x, commands, faults)[0] / G0)
         u = controller.output(xc, c)
         cmds[k] = u
         refs[k] = c[:2]
@@ -693,7 +704,9 @@ def add_fdi_sim_parser(subparsers):
                     "inject elevator and thrust loss-of-effectiveness faults, run the FDI filter bank on the "
                     "nonlinear plant and on the affine LPV plant; thresholds from the fault-free nonlinear run. "
                     "Artifacts not given are built (and written to --output-dir).")
-    p.add_argument("--aircraft", default="faser", help="used when an artifact has to be built (default faser)")
+    p.add_argument("--aircraft", default="faser",
+                   help="used when an artifact has to be built (default faser); b747: the FDI paper's own case "
+                        "(design/closed_loop/stabilizer_sim.py), model, filters and controller built from its data")
     p.add_argument("--model", default=None, help="affine LPV model file from python -m design fdi-model")
     p.add_argument("--filters", default=None, help="filter bank file from python -m design fdi")
     p.add_argument("--controller", default=None, help="lti-controller file from python -m design hinf")
@@ -734,11 +747,17 @@ def run_fdi_sim_command(args):
             json.dump(obj, fh, indent=1)
         return path
 
+    plant0 = AircraftPlant(load_aircraft(args.aircraft))
+    if "stabilizer" in plant0.surfaces:       # the FDI paper's own 747 (design/closed_loop/stabilizer_sim.py)
+        from design.closed_loop.stabilizer_sim import run_b747_fdi_sim
+        if args.model:
+            raise ClosedLoopError("model: the 747's model is built from its data (the filters and controller may be given)")
+        summary, path = run_b747_fdi_sim(args, plant0, write)
+        return report_fdi_summary(summary, path, out)
     written = []
     if args.model:
         model_dict = read(args.model, "model")
     else:
-        plant0 = AircraftPlant(load_aircraft(args.aircraft))
         m = fm.build_fdi_model(plant0.rigid_body)
         model_dict = m.to_dict(created_by="python -m design fdi-sim")
         model_dict["reference_rho"] = m.rho(np.array([m.reference.speed, m.reference.alpha, 0.0,
@@ -769,6 +788,12 @@ def run_fdi_sim_command(args):
     summary["artifacts"] = {"model": args.model, "filters": args.filters, "controller": args.controller,
                             "written": written}
     path = write(f"fdi_summary_{scen.name}.json", summary)
+    return report_fdi_summary(summary, path, out)
+
+
+def report_fdi_summary(summary, path, out):
+    """Print the experiment's outcome (thresholds, per run detection / isolation / estimation); raise
+    ClosedLoopError when a fault was missed, not isolated, or a false alarm was raised."""
     thr = summary["thresholds"]
     print("thresholds: " + ", ".join(f"{n} {v:.4g} ({summary['threshold_rule']['active_term'][n]})"
                                      for n, v in thr.items()))

@@ -24,9 +24,14 @@ an order of magnitude faster than a 747 in both channels; the paper's
 values would misplace the crossover.
 
 Measurements y (the controller inputs, in this order): gamma_ref,
-speed_ref, gamma, V, q, theta (gamma = theta - alpha); controls u: thrust_cmd
-(N), elevator_cmd (rad). A two-degree-of-freedom controller: references and
-measurements enter separately.
+speed_ref, gamma, V, q, theta (gamma = theta - alpha), and with
+``acceleration=True`` (the FDI paper's five measurements, the 747) also
+Vdot_g = V-dot / g; controls u: thrust_cmd (N), elevator_cmd (rad). A
+two-degree-of-freedom controller: references and measurements enter
+separately. An aircraft's data file may carry its own design choices in a
+``controller`` block (weights overriding DEFAULT_WEIGHTS, the reference
+condition, held surfaces, the acceleration measurement): see
+:func:`aircraft_controller_options`.
 
 Generalized plant (``generalized_plant``)::
 
@@ -123,19 +128,21 @@ class ControllerFileError(ValueError):
 
 # ---------------------------------------------------------------------- plant
 
-def design_plant(rigid_body, point, data=None):
+def design_plant(rigid_body, point, data=None, acceleration=False):
     """Longitudinal design plant with actuator models, as a ``control.StateSpace``.
 
     States: V, alpha, q, theta (perturbations from trim), delta_elevator, thrust.
     Inputs: thrust_cmd (N), elevator_cmd (rad), thrust_dist (N), elevator_dist (rad);
     the disturbances are added to the actuator outputs, where actuator faults act.
-    Outputs: gamma, V, q, theta.
+    Outputs: gamma, V, q, theta (and Vdot_g = V-dot / g with ``acceleration``).
 
     Parameters
     ----------
     rigid_body : RigidBodyModel
     point : TrimPoint
     data : AircraftData, optional (default rigid_body.data), gives the actuator constants
+        (the elevator's lag ``actuator_bandwidth`` and the engine's ``engine_time_constant``)
+    acceleration : bool, add the output Vdot_g
 
     Returns
     -------
@@ -167,8 +174,15 @@ def design_plant(rigid_body, point, data=None):
     Cp[1, 0] = 1.0
     Cp[2, 2] = 1.0
     Cp[3, 3] = 1.0
-    return ct.ss(Ap, Bp, Cp, np.zeros((4, 4)), inputs=list(CONTROLS) + list(DISTURBANCES),
-                 outputs=["gamma", "V", "q", "theta"],
+    Dp = np.zeros((4, 4))
+    outputs = ["gamma", "V", "q", "theta"]
+    if acceleration:
+        from models.atmosphere import G0
+        Cp = np.vstack((Cp, Ap[0] / G0))
+        Dp = np.vstack((Dp, Bp[0] / G0))
+        outputs.append("Vdot_g")
+    return ct.ss(Ap, Bp, Cp, Dp, inputs=list(CONTROLS) + list(DISTURBANCES),
+                 outputs=outputs,
                  states=["V", "alpha", "q", "theta", "delta_elevator", "thrust"], name="plant")
 
 
@@ -189,8 +203,9 @@ def generalized_plant(G, weights=None):
 
     Returns
     -------
-    P : control.StateSpace; inputs w (8, EXOGENOUS) then u (2); outputs z (4) then y (6)
-    nmeas : int (6), ncon : int (2)
+    P : control.StateSpace; inputs w (8, EXOGENOUS; 9 with n_Vdot) then u (2); outputs z (4) then
+        y (6; 7 with Vdot_g)
+    nmeas : int (6 or 7), ncon : int (2)
     """
     import control as ct
     W = _merged_weights(weights)
@@ -206,15 +221,23 @@ def generalized_plant(G, weights=None):
     wT, we = W["control_thrust"]["per_N"], W["control_elevator"]["per_rad"]
     n = W["noise"]
     nw = [n["gamma_rad"], n["speed_m_s"], n["q_rad_s"], n["theta_rad"]]
+    accel = "Vdot_g" in list(G.output_labels)
+    m_in = ["gamma", "V", "q", "theta", "n_gamma", "n_V", "n_q", "n_theta"]
+    m_out = ["gamma_m", "V_m", "q_m", "theta_m"]
+    exo = list(EXOGENOUS)
+    if accel:
+        nw.append(n["Vdot_g"])
+        m_in = m_in[:4] + ["Vdot_g"] + m_in[4:] + ["n_Vdot"]
+        m_out.append("Vdot_g_m")
+        exo.append("n_Vdot")
     # static blocks
     scl = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.diag([sg, sV]),
                 inputs=["r_gamma", "r_V"], outputs=["gamma_ref", "speed_ref"], name="scl")
     Wu = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.diag([wT, we]),
                inputs=list(CONTROLS), outputs=["z_T", "z_e"], name="Wu")
-    meas = ct.ss(np.zeros((0, 0)), np.zeros((0, 8)), np.zeros((4, 0)),
-                 np.hstack((np.eye(4), np.diag(nw))),
-                 inputs=["gamma", "V", "q", "theta", "n_gamma", "n_V", "n_q", "n_theta"],
-                 outputs=["gamma_m", "V_m", "q_m", "theta_m"], name="meas")
+    k = len(m_out)
+    meas = ct.ss(np.zeros((0, 0)), np.zeros((0, 2 * k)), np.zeros((k, 0)),
+                 np.hstack((np.eye(k), np.diag(nw))), inputs=m_in, outputs=m_out, name="meas")
     dist = W["input_disturbance"]
     Wd = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.diag([dist["thrust_N"], dist["elevator_rad"]]),
                inputs=["d_T", "d_e"], outputs=list(DISTURBANCES), name="Wd")
@@ -222,11 +245,11 @@ def generalized_plant(G, weights=None):
     eV = ct.summing_junction(inputs=["V_id", "-V"], output="e_V", name="sum_V")
     P = ct.interconnect(
         [G, Tg, TV, Wg, WV, scl, Wd, Wu, meas, eg, eV],
-        inplist=list(EXOGENOUS) + list(CONTROLS),
-        outlist=["z_gamma", "z_V", "z_T", "z_e", "gamma_ref", "speed_ref", "gamma_m", "V_m", "q_m", "theta_m"],
+        inplist=exo + list(CONTROLS),
+        outlist=["z_gamma", "z_V", "z_T", "z_e", "gamma_ref", "speed_ref"] + m_out,
         check_unused=False)
     P = ct.ss(P.A, P.B, P.C, P.D)
-    return P, len(MEASUREMENTS), len(CONTROLS)
+    return P, 2 + k, len(CONTROLS)
 
 
 def _merged_weights(weights):
@@ -336,7 +359,7 @@ def closed_loop(G, K):
     C = np.vstack((np.hstack((Cp, np.zeros((Cp.shape[0], nk)))), np.hstack((Dky @ Cp, Ck))))
     D = np.vstack((np.zeros((Cp.shape[0], 2)), Dkr))
     return ct.ss(A, B, C, D, inputs=["gamma_ref", "speed_ref"],
-                 outputs=["gamma", "V", "q", "theta"] + list(CONTROLS))
+                 outputs=list(G.output_labels) + list(CONTROLS))
 
 
 def input_loop_margins(G, K, omega=None):
@@ -421,6 +444,8 @@ def step_metrics(CL, t_final=60.0, dt=0.01, gamma_step=0.05, speed_step=2.0):
     import control as ct
     t = np.arange(0.0, t_final + dt / 2, dt)
     out = {}
+    labels = list(CL.output_labels)
+    i_T, i_e = labels.index("thrust_cmd"), labels.index("elevator_cmd")
     for k, (name, size) in enumerate((("gamma_step", gamma_step), ("speed_step", speed_step))):
         u = np.zeros((2, t.size))
         u[k] = size
@@ -433,22 +458,23 @@ def step_metrics(CL, t_final=60.0, dt=0.01, gamma_step=0.05, speed_step=2.0):
         settle = float(t[outside[-1]]) if outside.size else 0.0
         out[name] = {"size": size, "final": float(own[-1]), "overshoot_fraction": float(max(0.0, (own.max() - size) / size)),
                      "settling_time_2pct_s": settle, "peak_cross": float(np.max(np.abs(other))),
-                     "peak_thrust_cmd_N": float(np.max(np.abs(y[4]))),
-                     "peak_elevator_cmd_rad": float(np.max(np.abs(y[5])))}
+                     "peak_thrust_cmd_N": float(np.max(np.abs(y[i_T]))),
+                     "peak_elevator_cmd_rad": float(np.max(np.abs(y[i_e])))}
     return out
 
 
 # ---------------------------------------------------------------------- artifact
 
-def controller_artifact(K, point, aircraft, weights, description="", name="hinf_gamma_speed"):
-    """The ``lti-controller`` artifact (dict with exactly CONTROLLER_KEYS)."""
+def controller_artifact(K, point, aircraft, weights, description="", name="hinf_gamma_speed", acceleration=False):
+    """The ``lti-controller`` artifact (dict with exactly CONTROLLER_KEYS); ``acceleration``: input Vdot_g last."""
     V0, th0, g0 = point.speed, point.theta, point.gamma
+    extra = ["Vdot_g"] if acceleration else []
     return {
         "format": CONTROLLER_FORMAT, "version": CONTROLLER_VERSION, "name": name,
         "description": description, "aircraft": aircraft, "trim": point.as_dict(),
-        "inputs": list(MEASUREMENTS), "input_units": list(MEASUREMENT_UNITS),
+        "inputs": list(MEASUREMENTS) + extra, "input_units": list(MEASUREMENT_UNITS) + ["1"] * len(extra),
         "outputs": list(CONTROLS), "output_units": list(CONTROL_UNITS),
-        "input_offsets": [g0, V0, g0, V0, 0.0, th0],
+        "input_offsets": [g0, V0, g0, V0, 0.0, th0] + [0.0] * len(extra),
         "output_offsets": [point.thrust, point.elevator],
         "A": np.asarray(K.A).tolist(), "B": np.asarray(K.B).tolist(),
         "C": np.asarray(K.C).tolist(), "D": np.asarray(K.D).tolist(),
@@ -537,7 +563,21 @@ def load_controller(path):
 
 # ---------------------------------------------------------------------- one call
 
-def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None):
+def aircraft_controller_options(data):
+    """The data file's ``controller`` block (empty for FASER): weights, reference, held, acceleration.
+
+    Keys (all optional): ``weights`` (overrides of DEFAULT_WEIGHTS), ``reference`` ({speed_m_s,
+    altitude_m}: the default design point), ``held`` (surface -> rad held in the trim), ``acceleration``
+    (bool: measure Vdot_g), ``check_duration_s`` (length of the nonlinear step check).
+    """
+    block = (getattr(data, "raw", None) or {}).get("controller", {})
+    if not isinstance(block, dict):
+        raise HinfError("controller: the data file's controller block must be an object")
+    return block
+
+
+def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None, held=None, acceleration=False,
+                           step_duration=60.0, step_sizes=(0.05, 2.0)):
     """Trim, linearise, synthesise and check the controller.
 
     Parameters
@@ -545,6 +585,9 @@ def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None)
     rigid_body : RigidBodyModel
     speed : float, m/s; altitude : float, m (level trim)
     weights : dict, overrides of DEFAULT_WEIGHTS
+    held : dict, surfaces held in the trim (aircraft with a trim surface other than the elevator)
+    acceleration : bool, add the measurement Vdot_g (the FDI paper's five measurements)
+    step_duration : float, s, horizon of the linear step responses; step_sizes : (rad, m/s)
 
     Returns
     -------
@@ -557,9 +600,9 @@ def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None)
     TrimError, HinfError (one line)
     """
     from design.flight.trim import trim
-    point = trim(rigid_body, speed, altitude, 0.0)
+    point = trim(rigid_body, speed, altitude, 0.0, held=held) if held else trim(rigid_body, speed, altitude, 0.0)
     W = _merged_weights(weights)
-    G = design_plant(rigid_body, point)
+    G = design_plant(rigid_body, point, acceleration=acceleration)
     P, nmeas, ncon = generalized_plant(G, W)
     ranks = check_regularity(P, nmeas, ncon)
     K, gam_opt, gam = synthesize(P, nmeas, ncon, W["gamma_factor"]["value"])
@@ -568,7 +611,7 @@ def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None)
     if not np.all(poles.real < 0):
         raise HinfError(f"closed loop: unstable pole {poles[np.argmax(poles.real)]:.4g} with the design plant")
     margins = input_loop_margins(G, K)
-    steps = step_metrics(CL)
+    steps = step_metrics(CL, t_final=step_duration, gamma_step=step_sizes[0], speed_step=step_sizes[1])
     kpoles = np.linalg.eigvals(np.asarray(K.A))
     desc = (f"LTI H-infinity controller (python-control hinfsyn + slycot sb10ad) for decoupled tracking of "
             f"flight-path angle and airspeed, {rigid_body.data.name} trimmed at {speed:g} m/s, {altitude:g} m, "
@@ -581,7 +624,7 @@ def design_hinf_controller(rigid_body, speed=25.0, altitude=100.0, weights=None)
                                 "engine_time_constant_s": float(rigid_body.data.engine_time_constant),
                                 "why": "the plant's own first-order actuator and engine lags (models.actuators)"}
     W_doc["achieved"] = {"gamma_opt": gam_opt, "gamma": gam}
-    artifact = controller_artifact(K, point, rigid_body.data.name, W_doc, desc)
+    artifact = controller_artifact(K, point, rigid_body.data.name, W_doc, desc, acceleration=acceleration)
     return {"artifact": artifact, "K": K, "G": G, "P": P, "closed_loop": CL, "gamma_opt": gam_opt, "gamma": gam,
             "closed_loop_poles": poles, "controller_poles": kpoles, "margins": margins, "steps": steps,
             "ranks": ranks, "trim": point}

@@ -334,3 +334,87 @@ def plot_pulse_comparison(result, outdir, name="b747_fig1_elevator_pulse.png"):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return [path]
+
+
+class StabilizerLPVPlant:
+    """The affine LPV model flown as a plant (the paper's "LPV model" runs, Figs. 4-5).
+
+    State (8,): V, alpha, q, theta, h (the LPV states), then the elevator and stabiliser actuator
+    positions (rad) and the total thrust (N). Commands (7,) in the aircraft plant's order (thrust_cmd,
+    elevator_cmd, stabilizer_cmd, ...: the lateral ones are ignored); the actuators are the aircraft's
+    own first-order lags (position limits applied to the commands, no rate limits: below them the
+    aircraft's lags are linear too). Faults (ChannelFaults or HeldFaults, channels as the aircraft
+    plant: 0 thrust, 1 elevator, 2 stabilizer) act on the actuator outputs as in models.faults:
+    delivered = effectiveness * actuator + bias + additive. rho is computed from the state at each
+    stage (the measured signals), as a filter would from sensors.
+
+    Parameters
+    ----------
+    model : StabilizerFDIModel
+    plant : models.plant.AircraftPlant of the same aircraft (actuator and engine constants)
+    """
+
+    def __init__(self, model, plant):
+        self.model = model
+        self.surfaces = plant.surfaces
+        bw = plant.actuators.bandwidth
+        self._bw = (float(bw[0]), float(bw[1]))
+        self._lim = (float(plant.actuators.position_limit[0]), float(plant.actuators.position_limit[1]))
+        self._inv_tau = 1.0 / plant.engine.time_constant
+        self._plant = plant
+
+    def initial_state(self, trim):
+        """State (8,) from a dict with V, h, alpha, theta and optionally elevator, stabilizer, thrust, q."""
+        return np.array([float(trim["V"]), float(trim.get("alpha", 0.0)), float(trim.get("q", 0.0)),
+                         float(trim.get("theta", 0.0)), float(trim["h"]), float(trim.get("elevator", 0.0)),
+                         float(trim.get("stabilizer", 0.0)), float(trim.get("thrust", 0.0))])
+
+    def hold_commands(self, x):
+        """Commands (7,) that hold the actuators where ``x`` has them."""
+        c = np.zeros(7)
+        c[0], c[1], c[2] = x[7], x[5], x[6]
+        return c
+
+    def max_thrust(self, x):
+        return self._plant.propulsion.max_thrust(float(x[0]), density(float(x[4])))
+
+    def _delivered(self, x, faults):
+        from models.faults import ChannelFaults
+        act = [float(x[7]), float(x[5]), float(x[6]), 0.0, 0.0, 0.0, 0.0]
+        if faults is None:
+            return act
+        held = faults.held() if isinstance(faults, ChannelFaults) else faults
+        return held.apply(act)
+
+    def derivatives(self, x, commands, faults=None, max_thrust=None):
+        """dx/dt (8,)."""
+        x = np.asarray(x, float)
+        d = self._delivered(x, faults)
+        xdot = self.model.derivative(x[:5], [d[1], d[2], d[0], 1.0])
+        T_max = self.max_thrust(x) if max_thrust is None else max_thrust
+        e_cmd = min(max(commands[1], -self._lim[0]), self._lim[0])
+        s_cmd = min(max(commands[2], -self._lim[1]), self._lim[1])
+        T_cmd = min(max(commands[0], 0.0), T_max)
+        return np.concatenate([xdot, [self._bw[0] * (e_cmd - x[5]), self._bw[1] * (s_cmd - x[6]),
+                                      (T_cmd - x[7]) * self._inv_tau]])
+
+    def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1):
+        """Classical RK4 over dt (commands, faults and full-throttle thrust held)."""
+        x = np.asarray(x, float)
+        T_max = self.max_thrust(x)
+        h = dt / substeps
+        for _ in range(substeps):
+            k1 = self.derivatives(x, commands, faults, T_max)
+            k2 = self.derivatives(x + 0.5 * h * k1, commands, faults, T_max)
+            k3 = self.derivatives(x + 0.5 * h * k2, commands, faults, T_max)
+            k4 = self.derivatives(x + h * k3, commands, faults, T_max)
+            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
+
+    def outputs(self, x, faults=None):
+        """Measured signals by the aircraft plant's names (those the closed loop reads)."""
+        d = self._delivered(x, faults)
+        V, alpha, q, theta, h = (float(v) for v in x[:5])
+        return {"V": V, "alpha": alpha, "q": q, "theta": theta, "h": h, "gamma": theta - alpha,
+                "delta_elevator": float(x[5]), "delta_stabilizer": float(x[6]), "thrust": float(x[7]),
+                "elevator_eff": d[1], "stabilizer_eff": d[2], "thrust_eff": d[0]}

@@ -215,7 +215,8 @@ def build_parser():
     from design.closed_loop.hinf_command import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
     add_hinf_parser(sub)
     from design.closed_loop.simulation import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
-    add_fdi_sim_parser(sub)
+    from design.closed_loop.stabilizer_sim import fdi_sim_command   # ... and the 747's (aircraft with a stabiliser)
+    add_fdi_sim_parser(sub).set_defaults(func=fdi_sim_command)
     from design.polytopic.cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
     add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
     from design.qlpv.methods import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json

@@ -22,6 +22,18 @@ from fmus.pythonfmu.build import build_fmu
 
 
 
+def _check_aircraft(aircraft):
+    """FmuBuildError unless the slaves can carry the aircraft: they name FASER's seven channels."""
+    from models.aircraft_data import load_aircraft
+    from models.plant import SURFACES
+    data = load_aircraft(aircraft)
+    if tuple(data.surfaces) != SURFACES:
+        raise FmuBuildError(
+            f"aircraft: {data.name} has the surfaces {', '.join(data.surfaces)}; the FMU slaves carry FASER's "
+            f"({', '.join(SURFACES)}), so its FMUs cannot be built yet (the 747 closed loop runs in Python: "
+            "python -m design fdi-sim --aircraft b747)")
+
+
 def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, only=None, aircraft="faser",
                substeps=1, log=sys.stderr):
     """Build the FMUs (all, or the keys in ``only``) into ``out_dir``.
@@ -32,6 +44,7 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     ``fmus`` {key: {file, model_identifier, sha256, artifacts}}
     """
     from design.common.progress import ProgressBar
+    _check_aircraft(aircraft)
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
     manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "fmus": {}}

@@ -81,3 +81,16 @@ def test_faults_detected_isolated_and_estimated_on_both_plants(artifacts, plant)
                 assert e["mean_residual"] / e["mean_fault"] == pytest.approx(1.0, abs=0.05), (run["plant"], name)
         else:
             assert not any(run["alarms"].values()), run
+
+
+def test_cli_errors_are_one_line():
+    import os
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=root)
+    for args, word in ((["-m", "design", "fdi-sim", "--aircraft", "b747", "--factor", "0.5"], "factor:"),
+                       (["-m", "design", "fdi-sim", "--aircraft", "b747", "--model", "m.json"], "model:"),
+                       (["-m", "fmus", "build", "--aircraft", "b747", "-o", "unused"], "aircraft:")):
+        res = subprocess.run([sys.executable, *args], cwd=root, env=env, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and res.stderr.count("\n") == 1 and word in res.stderr, res.stderr

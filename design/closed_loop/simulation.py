@@ -724,6 +724,14 @@ def add_fdi_sim_parser(subparsers):
     return p
 
 
+def check_fdi_sim_args(args):
+    """ClosedLoopError (one line) for a threshold factor or loss floor out of range."""
+    if not (math.isfinite(args.factor) and args.factor >= 1.0):
+        raise ClosedLoopError(f"factor: must be a finite number >= 1, got {args.factor!r}")
+    if not (0.0 <= args.loss_floor <= 1.0):
+        raise ClosedLoopError(f"loss-floor: must be within [0, 1], got {args.loss_floor!r}")
+
+
 def run_fdi_sim_command(args):
     """Body of ``python -m design fdi-sim`` (raises ValueError subclasses with one-line messages)."""
     import json
@@ -731,10 +739,7 @@ def run_fdi_sim_command(args):
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     from design.fdi import model as fm
-    if not (math.isfinite(args.factor) and args.factor >= 1.0):
-        raise ClosedLoopError(f"factor: must be a finite number >= 1, got {args.factor!r}")
-    if not (0.0 <= args.loss_floor <= 1.0):
-        raise ClosedLoopError(f"loss-floor: must be within [0, 1], got {args.loss_floor!r}")
+    check_fdi_sim_args(args)
     out = args.output_dir
     os.makedirs(out, exist_ok=True)
 
@@ -748,12 +753,6 @@ def run_fdi_sim_command(args):
         return path
 
     plant0 = AircraftPlant(load_aircraft(args.aircraft))
-    if "stabilizer" in plant0.surfaces:       # the FDI paper's own 747 (design/closed_loop/stabilizer_sim.py)
-        from design.closed_loop.stabilizer_sim import run_b747_fdi_sim
-        if args.model:
-            raise ClosedLoopError("model: the 747's model is built from its data (the filters and controller may be given)")
-        summary, path = run_b747_fdi_sim(args, plant0, write)
-        return report_fdi_summary(summary, path, out)
     written = []
     if args.model:
         model_dict = read(args.model, "model")

@@ -18,7 +18,11 @@ and ending at 100 s"), the speed step +10 m/s at 30 s, an elevator loss of
 effectiveness of 50 % on [150, 200) s and a thrust loss of effectiveness
 of 40 % on [250, 300) s, 350 s at dt = 0.02 s.
 """
-from design.closed_loop.simulation import ClosedLoopError, Scenario, run_fdi_experiment
+import json
+import os
+
+from design.closed_loop.simulation import (ClosedLoopError, Scenario, check_fdi_sim_args, report_fdi_summary,
+                                           run_fdi_experiment, run_fdi_sim_command)
 from models.faults import TimedFault
 
 
@@ -76,3 +80,27 @@ def run_b747_fdi_sim(args, plant, write):
                                                                           "speed_settling_s": 45.0}}
     summary["artifacts"] = {"written": written}
     return summary, write(f"fdi_summary_{scen.name}.json", summary)
+
+
+def fdi_sim_command(args):
+    """``python -m design fdi-sim``: the 747 experiment for an aircraft with a stabiliser, else FASER's
+    (:func:`design.closed_loop.simulation.run_fdi_sim_command`)."""
+    from models.aircraft_data import load_aircraft
+    from models.plant import AircraftPlant
+    plant = AircraftPlant(load_aircraft(args.aircraft))
+    if "stabilizer" not in plant.surfaces:
+        return run_fdi_sim_command(args)
+    check_fdi_sim_args(args)
+    if args.model:
+        raise ClosedLoopError("model: the 747's model is built from its data (--filters and --controller may be given)")
+    out = args.output_dir
+    os.makedirs(out, exist_ok=True)
+
+    def write(name, obj):
+        path = os.path.join(out, name)
+        with open(path, "w") as fh:
+            json.dump(obj, fh, indent=1)
+        return path
+
+    summary, path = run_b747_fdi_sim(args, plant, write)
+    return report_fdi_summary(summary, path, out)

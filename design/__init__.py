@@ -19,10 +19,12 @@ line: ``python -m design --help`` (:mod:`design.__main__` wires the commands).
 ``control/``        H-infinity tracking controller and the LTI controller file
 ``closed_loop/``    the controller (and FDI bank) flown with the plant in
                     Python: design checks and the FDI experiments
+``report/``         the reproduction report: every checkable claim of the
+                    three papers beside the project's computed result (HTML)
 ==================  ===========================================================
 
 Imports point one way: ``models`` <- ``design`` <- ``fmus`` <- ``harness``.
 Inside ``design``: ``common``, ``numerics`` <- ``flight`` <- ``qlpv``,
-``polytopic``, ``fdi``, ``control`` <- ``closed_loop`` <- ``__main__``.
+``polytopic``, ``fdi``, ``control`` <- ``closed_loop`` <- ``report`` <- ``__main__``.
 ``tests/test_import_layers.py`` enforces both and the absence of any cycle.
 """

@@ -13,6 +13,7 @@ hinf        LTI H-infinity flight-path-angle / airspeed controller -> lti-contro
 fdi-sim     closed-loop FDI experiment (controller + filter bank on the nonlinear and LPV plants)
 polytopic   Fujimori descriptor polytopic model + GS-dsc gains -> JSON (+ nu-gap/margin maps, plots)
 qlpv        quasi-LPV model of the longitudinal motion over (V, alpha) (Shin) -> JSON (+ plots)
+report      static HTML report: every checkable claim of the three papers beside the project's result
 
 All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
@@ -221,6 +222,8 @@ def build_parser():
     add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
     from design.qlpv.methods import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json
     add_qlpv_parser(sub)
+    from design.report.cli import add_report_parser   # report -o build/report
+    add_report_parser(sub)
     return parser
 
 

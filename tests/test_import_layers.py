@@ -8,7 +8,7 @@ Layers, lowest first:
 - packages: ``models`` <- ``design`` <- ``fmus`` <- ``harness``;
 - inside ``design``: ``common``, ``numerics`` <- ``flight`` <- the capabilities
   (``qlpv``, ``polytopic``, ``fdi``, ``control``; none imports another)
-  <- ``closed_loop`` <- ``design/__main__``;
+  <- ``closed_loop`` <- ``report`` <- ``design/__main__``;
 - inside ``fmus``: ``components``, ``packaging`` <- the backends
   (``pythonfmu``, ``native``; neither imports the other) <- ``build`` <- ``__main__``.
 
@@ -29,7 +29,8 @@ PACKAGE_RANK = {name: k for k, name in enumerate(PACKAGES)}
 SUB_RANK = {
     "design": {"common": (0, "common"), "numerics": (0, "numerics"), "flight": (1, "flight"),
                "qlpv": (2, "qlpv"), "polytopic": (2, "polytopic"), "fdi": (2, "fdi"), "control": (2, "control"),
-               "closed_loop": (3, "closed_loop"), "__main__": (4, "cli"), "__init__": (5, "init")},
+               "closed_loop": (3, "closed_loop"), "report": (4, "report"), "__main__": (5, "cli"),
+               "__init__": (6, "init")},
     "fmus": {"components": (0, "base"), "packaging": (0, "base"), "pythonfmu": (1, "pythonfmu"),
              "native": (1, "native"), "build": (2, "build"), "__main__": (3, "cli"), "__init__": (4, "init")},
 }

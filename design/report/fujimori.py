@@ -1,0 +1,215 @@
+"""Claims of Fujimori, "A polytopic model of aircraft and gain scheduling state feedback control".
+
+The paper's aircraft (Isozaki et al.'s variable-stability airplane, H
+1000-7000 m, V 50-150 m/s) has no public data; the project runs the same
+construction on four cases: FASER and the B747 (NASA CR-2144 cruise), each
+longitudinal and lateral (``python -m design polytopic``, 50 x 50 maps). A
+claim is checked in every case; the status says reproduced only when it holds
+in all four.
+"""
+import os
+
+import numpy as np
+
+from design.report.registry import Claim, Outcome, pct
+from design.report.workspace import ROOT
+
+EXACT_NUGAP = 1e-9        # a nu-gap at most this is zero (model exact)
+NONZERO_NUGAP = 1e-3      # a nu-gap at least this is a visible model error
+RESPONSE_RTOL = 1e-9      # Figs. 7-9: design-model response equal to the LPV response (relative)
+AIRCRAFT = ("faser", "b747")
+_NEEDS = tuple(f"polytopic_{a}" for a in AIRCRAFT)
+
+
+def _cases(ws):
+    """[(label, axis record)] over the aircraft and axes whose artifacts could be made."""
+    out, errors = [], []
+    for a in AIRCRAFT:
+        try:
+            art = ws.artifact(f"polytopic_{a}")
+        except ValueError as err:
+            errors.append(str(err))
+            continue
+        for axis, rec in art["axes"].items():
+            out.append((f"{a.upper()} {axis}", rec))
+    if not out:
+        raise ValueError("; ".join(errors))
+    return out, errors
+
+
+def _figures(ws, cases, suffix):
+    figs = []
+    for _, rec in cases:
+        for p in rec.get("plots", []):
+            if p.endswith(suffix):
+                figs.append(ws.figure(p if os.path.isabs(p) else os.path.join(ROOT, p)))
+    return figs
+
+
+def _setup_note(errors):
+    return ("Different data from the paper's (FASER and B747 instead of the paper's airplane, whose data "
+            "are not public); the LMIs, weights (Q = 0.1 I, R = 1) and maps are the paper's."
+            + (" Missing: " + "; ".join(errors) if errors else ""))
+
+
+def _per_case(cases, fn):
+    return "; ".join(f"{label}: {fn(rec['maps'])}" for label, rec in cases)
+
+
+def check_fig3(ws):
+    cases, errors = _cases(ws)
+    worst = max(rec["maps"]["DSC"]["max_nugap"] for _, rec in cases)
+    ok = worst <= EXACT_NUGAP and not errors
+    return Outcome("reproduced" if ok else "refuted",
+                   "max nu-gap over the grid " + _per_case(cases, lambda m: f"{m['DSC']['max_nugap']:.1e}"),
+                   f"max nu-gap(descriptor polytope, LPV) <= {EXACT_NUGAP:g} on the map grid in every case",
+                   _figures(ws, cases, "_nugap.png"), note=_setup_note(errors),
+                   numbers={label: rec["maps"]["DSC"] for label, rec in cases})
+
+
+def check_fig2(ws):
+    cases, errors = _cases(ws)
+    ok = all(r["maps"]["SS"]["min_nugap"] <= EXACT_NUGAP and r["maps"]["SS"]["max_nugap"] >= NONZERO_NUGAP
+             for _, r in cases) and not errors
+    return Outcome("reproduced" if ok else "refuted",
+                   "nu-gap min / max " + _per_case(cases, lambda m: f"{m['SS']['min_nugap']:.1e} / "
+                                                                    f"{m['SS']['max_nugap']:.3g}"),
+                   f"min nu-gap <= {EXACT_NUGAP:g} (at the vertices, which are grid points) and max >= "
+                   f"{NONZERO_NUGAP:g} in every case", _figures(ws, cases, "_nugap.png"), note=_setup_note(errors),
+                   numbers={label: rec["maps"]["SS"] for label, rec in cases})
+
+
+def check_fig1(ws):
+    cases, errors = _cases(ws)
+    ok = True
+    for _, rec in cases:
+        m = rec["maps"]
+        (h0, v0), (h1, v1) = m["lti_point_H_V"], m["LTI"]["max_nugap_at_H_V"]
+        H = [min(h0, h1), max(h0, h1)]
+        far = (h1 != h0) and (v1 != v0)          # the maximum sits at the opposite corner
+        ok &= m["LTI"]["min_nugap"] <= EXACT_NUGAP and far
+    return Outcome("reproduced" if ok and not errors else "refuted",
+                   "nu-gap 0 at " + _per_case(cases, lambda m: f"{tuple(m['lti_point_H_V'])}, max "
+                                                               f"{m['LTI']['max_nugap']:.3g} at "
+                                                               f"({m['LTI']['max_nugap_at_H_V'][0]:.0f}, "
+                                                               f"{m['LTI']['max_nugap_at_H_V'][1]:.1f})"),
+                   f"nu-gap <= {EXACT_NUGAP:g} at the design point and largest at the opposite corner of the region "
+                   f"(a necessary condition of 'monotonously increased')", _figures(ws, cases, "_nugap.png"),
+                   note=_setup_note(errors) + " The design point is the region's (H_max, V_min), as the paper's "
+                                              "(7000 m, 50 m/s).",
+                   numbers={label: rec["maps"]["LTI"] for label, rec in cases})
+
+
+def _rs(cases, d):
+    return [rec["maps"][d]["robust_stability_paper_fraction"] for _, rec in cases]
+
+
+def check_fig4(ws):
+    cases, errors = _cases(ws)
+    fr = _rs(cases, "LTI")
+    ok = all(f < 1.0 for f in fr)
+    return Outcome("reproduced" if ok else "refuted",
+                   "robustly stable on " + _per_case(cases, lambda m: pct(m["LTI"]["robust_stability_paper_fraction"]))
+                   + " of the grid", "nu-gap(P_d, P_lpv) < b(P_lpv, F) on less than 100 % of the grid in every case",
+                   _figures(ws, cases, "_robust_stability.png") + _figures(ws, cases, "_margin.png"),
+                   note=_setup_note(errors), numbers={"fractions": dict(zip([c[0] for c in cases], fr))})
+
+
+def check_fig5(ws):
+    cases, errors = _cases(ws)
+    fr = _rs(cases, "SS")
+    ok = all(f < 1.0 for f in fr)
+    mins = {label: {d: rec["maps"][d]["min_margin_lpv"] for d in ("LTI", "SS", "DSC")} for label, rec in cases}
+    dsc_smallest = sum(1 for m in mins.values() if m["DSC"] <= min(m["LTI"], m["SS"]))
+    return Outcome(
+        "reproduced" if ok else "different setup",
+        "robustly stable on " + _per_case(cases, lambda m: pct(m["SS"]["robust_stability_paper_fraction"]))
+        + " of the grid", "GS-ss robustly stable (nu-gap < b) on less than 100 % of the grid in every case",
+        _figures(ws, cases, "_robust_stability.png") + _figures(ws, cases, "_margin.png"),
+        note=_setup_note(errors) + " Not reproduced: on these aircraft the state-space polytope's nu-gap stays "
+             "below GS-ss's margin everywhere. GS-dsc has the smallest minimum margin of the three laws in "
+             f"{dsc_smallest} of {len(mins)} cases (min b: "
+             + "; ".join(f"{k}: Fix-LQR {v['LTI']:.3g}, GS-ss {v['SS']:.3g}, GS-dsc {v['DSC']:.3g}"
+                         for k, v in mins.items())
+             + "): its robust stability comes from its zero model error, not from a larger margin.",
+        numbers={"fractions": dict(zip([c[0] for c in cases], fr)), "min_margins": mins})
+
+
+def check_fig6(ws):
+    cases, errors = _cases(ws)
+    fr = _rs(cases, "DSC")
+    ok = all(f == 1.0 for f in fr) and not errors
+    return Outcome("reproduced" if ok else "refuted",
+                   "robustly stable on " + _per_case(cases, lambda m: pct(m["DSC"]["robust_stability_paper_fraction"]))
+                   + " of the grid", "GS-dsc robustly stable (nu-gap < b) at every grid point in every case",
+                   _figures(ws, cases, "_robust_stability.png") + _figures(ws, cases, "_margin.png"),
+                   note=_setup_note(errors), numbers={"fractions": dict(zip([c[0] for c in cases], fr))})
+
+
+def check_closed_loop(ws):
+    cases, errors = _cases(ws)
+    rows = {label: {d: (rec["maps"][d]["closed_loop_lpv_stable_points"], rec["maps"][d]["points"],
+                        rec["maps"][d]["max_closed_loop_real_part_lpv"]) for d in ("LTI", "SS", "DSC")}
+            for label, rec in cases}
+    ok = all(s == n and a < 0 for r in rows.values() for s, n, a in r.values()) and not errors
+    return Outcome("reproduced" if ok else "refuted",
+                   "; ".join(f"{k}: GS-dsc stable at {v['DSC'][0]}/{v['DSC'][1]} points (max real part "
+                             f"{v['DSC'][2]:.3g} 1/s)" for k, v in rows.items()),
+                   "closed loop A - B F(theta) of each law Hurwitz at every map grid point (checked after each LMI)",
+                   note=_setup_note(errors), numbers={k: {d: list(x) for d, x in v.items()} for k, v in rows.items()})
+
+
+def _responses(ws):
+    def compute():
+        from design.polytopic.design import DESIGNS, build_design
+        from design.polytopic.maps import initial_responses
+        from design.flight.stability_derivatives import DEFAULT_REGIONS, faser_model
+        out = {}
+        for a in AIRCRAFT:
+            model = faser_model() if a == "faser" else None
+            for axis in ("longitudinal", "lateral"):
+                d = build_design(a, axis, DEFAULT_REGIONS[a], model=model)
+                r = initial_responses(d)
+                out[f"{a.upper()} {axis}"] = {
+                    k: float(np.abs(r[k]["lpv"] - r[k]["design"]).max() / np.abs(r[k]["lpv"]).max())
+                    for k in DESIGNS}
+        return out
+    return ws.memo("polytopic_responses", compute)
+
+
+def check_figs789(ws):
+    cases, errors = _cases(ws)
+    diff = _responses(ws)
+    ok = all(v["DSC"] <= RESPONSE_RTOL and v["LTI"] >= NONZERO_NUGAP and v["SS"] > RESPONSE_RTOL
+             for v in diff.values())
+    return Outcome("reproduced" if ok else "refuted",
+                   "max |x_lpv - x_design| / max |x_lpv|: " + "; ".join(
+                       f"{k}: Fix-LQR {v['LTI']:.2g}, GS-ss {v['SS']:.2g}, GS-dsc {v['DSC']:.1e}" for k, v in diff.items()),
+                   f"GS-dsc: relative difference <= {RESPONSE_RTOL:g}; Fix-LQR >= {NONZERO_NUGAP:g}; GS-ss > "
+                   f"{RESPONSE_RTOL:g} (initial-condition responses at the region's centre)",
+                   _figures(ws, cases, "_responses.png"),
+                   note=_setup_note(errors) + " The paper's Figs. 7-9 are at (4000 m, 100 m/s), the centre of its "
+                                              "region; here the centre of each case's region.", numbers=diff)
+
+
+CLAIMS = [
+    Claim("fujimori", "fujimori.fig3", "Theorem 1, Eq. 39, Fig. 3",
+          "The descriptor polytopic model is exactly the LPV system: nu-gap zero over the entire region.",
+          "nu-gap 'zero over the entire flight region'", check_fig3, _NEEDS),
+    Claim("fujimori", "fujimori.fig2", "Fig. 2", "The state-space polytopic model is exact at the four vertices "
+          "only.", "nu-gap 'zero at the four vertices, but not zero in the intermediate flight region'",
+          check_fig2, _NEEDS),
+    Claim("fujimori", "fujimori.fig1", "Fig. 1", "The nu-gap of the LTI design model grows monotonically away from "
+          "its design point.", "'monotonously increased' from (7000 m, 50 m/s)", check_fig1, _NEEDS),
+    Claim("fujimori", "fujimori.fig4", "Figs. 1 and 4, Eq. 43", "Fix-LQR is robustly stable only near its design "
+          "point.", "robust stability 'near the design point'", check_fig4, _NEEDS),
+    Claim("fujimori", "fujimori.fig5", "Figs. 2 and 5, Eq. 43", "GS-ss is robustly stable only near the four "
+          "vertices.", "robust stability 'near ... the four vertices'", check_fig5, _NEEDS),
+    Claim("fujimori", "fujimori.fig6", "Figs. 3 and 6, Eq. 43", "GS-dsc is robustly stable over the entire flight "
+          "region.", "'guaranteed over the entire flight region by GS-dsc'", check_fig6, _NEEDS),
+    Claim("fujimori", "fujimori.lmi", "Eqs. 15-23", "The LMIs give gain-scheduled feedback laws that stabilise the "
+          "LPV system (quadratic stability at the vertices).", "stabilising gains", check_closed_loop, _NEEDS),
+    Claim("fujimori", "fujimori.figs7-9", "Figs. 7-9", "With GS-dsc the design-model response equals the LPV "
+          "response; with Fix-LQR and GS-ss the model error shows.",
+          "'no difference between both responses' (Fig. 9); differences in Figs. 7-8", check_figs789, _NEEDS),
+]

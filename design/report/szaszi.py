@@ -1,0 +1,215 @@
+"""Claims of Szaszi, Marcos, Balas and Bokor, "LPV detection filter design for a Boeing 747-100/200 aircraft".
+
+The project implements the geometric design for any affine LPV model and
+flies the paper's Section 6 experiment on FASER (``python -m design
+fdi-sim``: H-infinity controller, elevator and thrust loss of effectiveness,
+on the affine LPV plant and on the nonlinear plant); the worked example of
+Appendix A is reproduced exactly (:func:`design.fdi.examples.appendix_report`).
+"""
+import contextlib
+import csv
+import io
+import itertools
+import os
+
+import numpy as np
+
+from design.report.registry import Claim, Outcome
+from design.report.workspace import ROOT
+
+DECOUPLED = 1e-6          # Appendix A: leakage and fault-free residual relative to the own-fault response
+PRINTED_WRONG = 1e-2      # the printed filters leak at least this much
+ESTIMATE_RTOL = 0.05      # 'exact estimation': |mean residual - mean fault| <= 5 % of the mean fault
+TRANSIENT = 0.5           # a residual transient: peak |r| above this fraction of the threshold
+_SIM = ("fdi_sim",)
+
+
+def _appendix(ws):
+    def compute():
+        from design.fdi.examples import appendix_report
+        path, rel = ws.new_figure("szaszi_appendix_residuals.png")
+        with contextlib.redirect_stdout(io.StringIO()) as text:
+            table = appendix_report(plot_path=path)
+        return {"table": table, "figure": rel if os.path.exists(path) else None, "text": text.getvalue()}
+    return ws.memo("appendix", compute)
+
+
+def check_appendix_algorithm(ws):
+    a = _appendix(ws)
+    designed = next(v for k, v in a["table"].items() if k.startswith("designed"))
+    worst = max(max(v["leak"], v["fault_free"]) for v in designed.values())
+    ok = worst <= DECOUPLED
+    return Outcome("reproduced" if ok else "refuted",
+                   "designed bank: " + "; ".join(f"r_{f}: leak {v['leak']:.1e}, fault-free {v['fault_free']:.1e}"
+                                                 for f, v in designed.items()),
+                   f"with rho(t) sweeping [0, 1] and random inputs, each residual's response to the other fault and "
+                   f"without faults <= {DECOUPLED:g} x its response to its own fault", [a["figure"]],
+                   note="The subspaces, P, H and M of Eqs. 35-42 come out of the algorithm as printed (test "
+                        "tests/test_fdi_geometric.py).", numbers=designed)
+
+
+def check_appendix_printed(ws):
+    a = _appendix(ws)
+    printed = a["table"]["Eq. 48 as printed"]
+    worst = max(max(v["leak"], v["fault_free"]) for v in printed.values())
+    corrected = a["table"]["Eq. 48 corrected (printed D1)"]
+    worst_c = max(max(v["leak"], v["fault_free"]) for v in corrected.values())
+    ok = worst <= DECOUPLED
+    return Outcome("reproduced" if ok else "refuted",
+                   "as printed: " + "; ".join(f"r_{f}: leak {v['leak']:.2g}, fault-free {v['fault_free']:.2g}"
+                                              for f, v in printed.items())
+                   + f"; assembled from the printed D1 (Eq. 47): worst {worst_c:.1e}",
+                   f"decoupled if leak and fault-free response <= {DECOUPLED:g} (printed filters wrong if >= "
+                   f"{PRINTED_WRONG:g})", [a["figure"]],
+                   note="The printed N1, G1 and G2 do not decouple; the filters assembled from the printed gains do.",
+                   numbers={"printed": printed, "corrected": corrected})
+
+
+def _vertices(params):
+    return itertools.product(*[(p["min"], p["max"]) for p in params])
+
+
+def check_filter_design(ws):
+    bank = ws.artifact("fdi_filters")
+    params = bank["parameters"]
+    rows = {}
+    for f in bank["filters"]:
+        N = np.asarray(f["N"], float)
+        worst = max(np.linalg.eigvals(N[0] + np.tensordot(np.asarray(v), N[1:], axes=1)).real.max()
+                    for v in _vertices(params))
+        rows[f["fault"]] = {"insensitive_to": f["insensitive_to"], "max_real_eig_N_vertices": float(worst),
+                            "max_vertex_lmi_eig": f["checks"]["max_vertex_lmi_eig"]}
+    ok = all(r["max_real_eig_N_vertices"] < 0 and r["max_vertex_lmi_eig"] < 0 for r in rows.values()) and \
+        len(rows) >= 2
+    return Outcome("reproduced" if ok else "refuted",
+                   "; ".join(f"filter for {k} (blind to {', '.join(v['insensitive_to'])}): max Re eig N over the "
+                             f"{2 ** len(params)} vertices {v['max_real_eig_N_vertices']:.3g} 1/s, LMI max eig "
+                             f"{v['max_vertex_lmi_eig']:.2g}" for k, v in rows.items()),
+                   "one filter per fault, each blind to the others (Proposition 4), N(rho) Hurwitz at every vertex of "
+                   "the parameter box (recomputed here from the filter file) and the Eq. 16 LMI negative there",
+                   note="FASER longitudinal FDI model with 9 scheduling parameters and the fictitious input, instead "
+                        "of the 747's.", numbers=rows)
+
+
+def _run(ws, plant, faulty=True):
+    s = ws.artifact("fdi_sim")
+    name = s["scenario"]["name"]
+    want = name if faulty else f"{name}_fault_free"
+    return s, next(r for r in s["runs"] if r["plant"] == plant and r["scenario"] == want)
+
+
+def _figure(ws, s, tag):
+    for p in s.get("files", []):
+        if p.endswith(f"fdi_residuals_{tag}.png"):
+            return ws.figure(p if os.path.isabs(p) else os.path.join(ROOT, p))
+    return None
+
+
+def check_detection(ws):
+    rows = {}
+    s = None
+    for plant in ("lpv", "nonlinear"):
+        s, run = _run(ws, plant)
+        det = run["detection"]
+        rows[plant] = {"all_detected": det["all_detected"], "all_isolated": det["all_isolated"],
+                       "false_alarms": det["false_alarms"],
+                       "delays_s": {f["channel"]: f["delay_s"] for f in det["faults"]}}
+    ok = all(r["all_detected"] and r["all_isolated"] and not r["false_alarms"] for r in rows.values())
+    name = s["scenario"]["name"]
+    return Outcome("reproduced" if ok else "refuted",
+                   "; ".join(f"{p}: detected {r['all_detected']}, isolated {r['all_isolated']}, false alarms "
+                             f"{r['false_alarms']}, delays " + ", ".join(f"{c} {d:.2f} s" for c, d in r["delays_s"].items())
+                             for p, r in rows.items()),
+                   "every fault detected and isolated, no false alarm, thresholds 2 x the fault-free nonlinear peak "
+                   "(or half the residual of a 10 % loss at trim)",
+                   [_figure(ws, s, f"lpv_{name}"), _figure(ws, s, f"nonlinear_{name}")],
+                   note=f"Scenario '{name}' on FASER (README, fdi-sim).", numbers=rows)
+
+
+def check_exact_estimate(ws):
+    s, run = _run(ws, "lpv")
+    est = run["estimation"]
+    _, nl = _run(ws, "nonlinear")
+    gains = {f["fault"]: f["dc_gain"]["over_box"] for f in ws.artifact("fdi_filters")["filters"]}
+    ok = all(abs(v["relative_error"]) <= ESTIMATE_RTOL for v in est.values())
+    return Outcome(
+        "reproduced" if ok else "different setup",
+        "mean residual / mean fault - 1 on the LPV plant: " + ", ".join(f"{k} {v['relative_error']:+.1%}"
+                                                                       for k, v in est.items())
+        + "; nonlinear plant: " + ", ".join(f"{k} {v['relative_error']:+.1%}" for k, v in nl["estimation"].items()),
+        f"|mean residual - mean fault| <= {ESTIMATE_RTOL:.0%} of the mean fault over the fault window",
+        [_figure(ws, s, f"lpv_{s['scenario']['name']}")],
+        note="FASER's elevator fault direction depends on the scheduling parameters, so the residual's frozen-rho "
+             "steady-state gain to it varies over the box (elevator filter: "
+             f"{gains['elevator']['min'][0]:.2f}-{gains['elevator']['max'][0]:.2f}; thrust: "
+             f"{gains['thrust']['min'][0]:.3f}-{gains['thrust']['max'][0]:.3f}) and equals 1 only at the "
+             "reference rho where it is normalised: the estimate is exact for thrust, not for the elevator. The "
+             "paper's 747 model and its fault directions are not available to compare.",
+        numbers={"lpv": est, "nonlinear": nl["estimation"], "dc_gain_over_box": gains})
+
+
+def _read_csv(path, columns):
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    return {c: np.array([float(r[c]) for r in rows]) for c in columns}
+
+
+def check_transients(ws):
+    s, run = _run(ws, "nonlinear", faulty=False)
+    name = s["scenario"]["name"]
+    sq = s["scenario"]["gamma_square"]
+    path = next(p for p in s["files"] if p.endswith(f"fdi_nonlinear_{name}_fault_free.csv"))
+    data = _read_csv(path if os.path.isabs(path) else os.path.join(ROOT, path), ("t_s", "r_elevator"))
+    thr = s["thresholds"]["r_elevator"]
+    peaks = {}
+    for t0 in (sq["start_s"], sq["stop_s"]):
+        sel = (data["t_s"] >= t0) & (data["t_s"] <= t0 + 10.0)
+        peaks[f"{t0:g} s"] = float(np.abs(data["r_elevator"][sel]).max() / thr)
+    seen = all(p > TRANSIENT for p in peaks.values())
+    return Outcome(
+        "reproduced" if seen else "different setup",
+        "fault-free nonlinear run, peak |r_elevator| / threshold in the 10 s after the gamma command starts and "
+        "stops: " + ", ".join(f"{k}: {v:.3g}" for k, v in peaks.items()),
+        f"a transient = peak |r_elevator| > {TRANSIENT:g} x threshold within 10 s of the square wave's start and stop",
+        [_figure(ws, s, f"nonlinear_{name}_fault_free")],
+        note="The paper explains its transients by the difference between its LPV and nonlinear 747 models while "
+             "the trim changes; the project's FASER FDI model is exactly affine in measured scheduling signals, so "
+             "the climb does not leak into the residual." + (
+                 f" (Scenario '{name}': square wave {sq['start_s']:g}-{sq['stop_s']:g} s.)"),
+        numbers={"peak_over_threshold": peaks, "threshold": thr})
+
+
+def check_b747(ws):
+    return Outcome("not attempted", "-", "-",
+                   note="The 747-100/200 LPV model of the paper (nine scheduling parameters over h 3000-12000 m, V "
+                        "80-300 m/s, from NASA look-up tables) is not in the project; the FDI design runs on FASER. "
+                        "Table 1's printed ranges are checked against the text by tests/test_fdi_model.py.")
+
+
+CLAIMS = [
+    Claim("szaszi", "szaszi.appendix", "Appendix A, Eqs. 30-47",
+          "The design procedure (PVCAISA, PVUOSA, P_i, H_i, M_i, D0, the LMI for D1) gives residual generators that "
+          "decouple the two faults of the academic example.", "decoupled residuals for f1 and f2",
+          check_appendix_algorithm),
+    Claim("szaszi", "szaszi.eq48", "Appendix A, Eq. 48", "The printed filters decouple the faults.",
+          "N_1, G_1, N_2, G_2 as printed", check_appendix_printed,
+          erratum="Szaszi et al., Appendix A: the printed N1, G1 and G2 of Eq. 48 are wrong (the filters do not "
+                  "decouple); filters assembled from the printed gains do."),
+    Claim("szaszi", "szaszi.design", "Sec. 3, Proposition 4, Eq. 16",
+          "For the aircraft's longitudinal LPV model with a fictitious input, elevator and thrust faults are "
+          "isolable and the LMI gives quadratically stable filters.", "two filters, elevator and throttle",
+          check_filter_design, ("fdi_filters",)),
+    Claim("szaszi", "szaszi.detection", "Sec. 6, Figs. 5 and 7",
+          "In closed loop with the H-infinity controller both faults are detected and isolated, on the LPV model and "
+          "on the nonlinear model.", "'the effect of the failures is decoupled'", check_detection, _SIM),
+    Claim("szaszi", "szaszi.exact", "Sec. 6, Fig. 5",
+          "On the LPV model the residuals give an exact estimate of the elevator and throttle faults.",
+          "'the residuals give an exact estimation of elevator and throttle fault'", check_exact_estimate,
+          ("fdi_sim", "fdi_filters")),
+    Claim("szaszi", "szaszi.transients", "Sec. 6, Fig. 7",
+          "On the nonlinear model the elevator residual shows transients when the flight-path-angle command starts "
+          "and stops (25 s and 100 s).", "transients at 25 s and 100 s", check_transients, _SIM),
+    Claim("szaszi", "szaszi.b747", "Sec. 4, Fig. 1, Table 1",
+          "The 747 LPV model matches the nonlinear model (elevator pulse) over the stated envelope.",
+          "'almost perfect approximation' of the short period", check_b747),
+]

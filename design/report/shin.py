@@ -328,7 +328,7 @@ CLAIMS = [
     Claim("shin", "shin.lemma1", "Lemma 1, Eqs. 7 and 22, Sec. 6",
           "A common P > 0 with A^T P + P A < 0 at all grid points exists; the model preserves global stability.",
           "'preserves the local and global stability of the original nonlinear system'", check_lemma1, _Q,
-          erratum="Lemma 1 / Eq. 22 and Sec. 6: no common Lyapunov matrix exists for the FASER quasi-LPV model "
+          erratum="Shin, Lemma 1 / Eq. 22 and Sec. 6: no common Lyapunov matrix exists for the FASER quasi-LPV model "
                   "(nor for two adjacent Jacobians), so the conclusion that the model preserves global stability "
                   "is not supported."),
     Claim("shin", "shin.fig5", "Fig. 5", "The quasi-LPV model captures the nonlinear response to a thrust doublet.",

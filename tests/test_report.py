@@ -18,7 +18,7 @@ import time
 import pytest
 
 from design.report.errata import errata_markdown, readme_errata_block
-from design.report.registry import STATUSES, all_claims, run_check
+from design.report.registry import PAPERS, STATUSES, all_claims, run_check
 from design.report.workspace import ARTIFACTS, ROOT, Workspace
 
 
@@ -35,7 +35,7 @@ def report(tmp_path_factory):
 
 def test_every_registered_claim_is_reported_with_a_status(report):
     keys = [c["key"] for c in report["record"]["claims"]]
-    assert keys == [c.key for c in all_claims()]
+    assert keys == [c.key for p in PAPERS for c in all_claims() if c.paper == p]
     assert len(set(keys)) == len(keys)
     for c in report["record"]["claims"]:
         assert c["status"] in STATUSES, c["key"]

@@ -27,7 +27,7 @@ from design.common.progress import ProgressBar
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SIZES = {
     "full": {"n_speeds": 30, "qlpv_grid": (20, 20), "map_grid": 50, "fdi_scenario": "paper"},
-    "quick": {"n_speeds": 8, "qlpv_grid": (8, 8), "map_grid": 5, "fdi_scenario": "short"},
+    "quick": {"n_speeds": 6, "qlpv_grid": (6, 6), "map_grid": 4, "fdi_scenario": "short"},
 }
 SOURCE_DIRS = ("models", "design")
 EXCLUDED_SOURCE_DIRS = (os.path.join("design", "report"),)

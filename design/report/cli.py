@@ -41,7 +41,7 @@ def make_report(output, build_dir="build", size="full", force=False, progress=Tr
               "claims": [{"paper": c.paper, "key": c.key, "where": c.where, "claim": c.text,
                           "paper_value": c.paper_value, "erratum": c.erratum, "status": o.status, "value": o.value,
                           "rule": o.rule, "note": o.note, "figures": [f for f in o.figures if f],
-                          "numbers": o.numbers}
+                          "numbers": o.numbers, "details": o.details}
                          for r in rows.values() for c, o in r]}
     with open(os.path.join(output, "claims.json"), "w") as fh:
         json.dump(record, fh, indent=1, default=_json_default)

@@ -20,6 +20,7 @@ td.figs img { max-width: 22em; display: block; margin-bottom: 0.3em; border: 1px
 .note { color: #444; font-size: 0.85em; margin-top: 0.3em; }
 .rule { color: #555; font-size: 0.85em; font-style: italic; }
 code { font-size: 0.9em; }
+pre { font-size: 0.75em; white-space: pre-wrap; max-width: 60em; }
 """
 
 
@@ -49,6 +50,8 @@ def claim_table(rows):
                        for f in o.figures if f)
         note = f'<div class="note">{_e(o.note)}</div>' if o.note else ""
         err = f'<div class="note">README erratum: {_e(c.erratum)}</div>' if c.erratum else ""
+        if o.details:
+            err += f"<details><summary>computed values</summary><pre>{_e(o.details)}</pre></details>"
         out.append(
             f'<tr id="{_e(c.key)}"><td>{n}<br><code>{_e(c.key)}</code></td><td>{_e(c.where)}</td>'
             f"<td>{_e(c.text)}</td><td>{_e(c.paper_value)}</td>"

@@ -43,6 +43,7 @@ class Outcome:
     figures : list of str, paths of the figures that show it (copied beside the report)
     note : str, discussion (what differs and why, what the check shows)
     numbers : dict, the raw computed numbers (JSON-ready), written to claims.json
+    details : str, computed values to show verbatim (e.g. the matrices of a worked example)
     """
     status: str
     value: str
@@ -50,6 +51,7 @@ class Outcome:
     figures: list = field(default_factory=list)
     note: str = ""
     numbers: dict = field(default_factory=dict)
+    details: str = ""
 
     def __post_init__(self):
         if self.status not in STATUSES:

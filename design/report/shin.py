@@ -41,7 +41,7 @@ def check_locus(ws):
         status, f"{len(pts)} level trims at {V[0]:.2f}-{V[-1]:.2f} m/s: alpha {alpha.max():.2f} -> "
                 f"{alpha.min():.2f} deg, max residual {res:.1e}",
         f"every trim residual <= {TRIM_RESIDUAL_TOL:g} and trim alpha within Eq. 45's {PAPER_ALPHA_DEG} deg",
-        [ws.figure(ws.build_figure("trim_locus.png"))],
+        [ws.figure(ws.build_figure("trim_locus.png")), ws.figure(ws.build_figure("qlpv_grid_shin.png"))],
         note=f"Thrust is a free input as in the paper; {beyond} of the {len(pts)} trims need more thrust than "
              f"the UMN propeller gives at full throttle (README, Propulsion)."
              + ("" if inside else " The trim alpha leaves Eq. 45's range: the project's FASER aerodynamics "
@@ -307,7 +307,7 @@ CLAIMS = [
     Claim("shin", "shin.locus", "Eq. 45, Fig. 2",
           "Level-flight equilibria of FASER over 50-200 ft/s lie within alpha 0.5-10 deg (the envelope of the "
           "grid).", "envelope 50 <= V <= 200 ft/s, 0.5 <= alpha <= 10 deg; equilibria numbered in Fig. 2",
-          check_locus, ("locus",)),
+          check_locus, ("locus", "qlpv")),
     Claim("shin", "shin.local", "Definition 1, Sec. 5.4",
           "The longitudinal motion is locally stable at every equilibrium (Jacobian eigenvalues).",
           "stable at every equilibrium", check_local_stability, ("locus",)),

@@ -45,7 +45,8 @@ def check_appendix_algorithm(ws):
                    f"with rho(t) sweeping [0, 1] and random inputs, each residual's response to the other fault and "
                    f"without faults <= {DECOUPLED:g} x its response to its own fault", [a["figure"]],
                    note="The subspaces, P, H and M of Eqs. 35-42 come out of the algorithm as printed (test "
-                        "tests/test_fdi_geometric.py).", numbers=designed)
+                        "tests/test_fdi_geometric.py); the values printed by the algorithm are below.",
+                   numbers=designed, details=a["text"])
 
 
 def check_appendix_printed(ws):

@@ -4,12 +4,15 @@ The project implements the geometric design for any affine LPV model and
 flies the paper's Section 6 experiment on FASER (``python -m design
 fdi-sim``: H-infinity controller, elevator and thrust loss of effectiveness,
 on the affine LPV plant and on the nonlinear plant); the worked example of
-Appendix A is reproduced exactly (:func:`design.fdi.examples.appendix_report`).
+Appendix A is reproduced exactly (:func:`design.fdi.examples.appendix_report`);
+Fig. 1 and Table 1 come from the project's 747 affine LPV model
+(``python -m design fdi-model --aircraft b747``, issue 13).
 """
 import contextlib
 import csv
 import io
 import itertools
+import math
 import os
 
 import numpy as np
@@ -21,6 +24,8 @@ DECOUPLED = 1e-6          # Appendix A: leakage and fault-free residual relative
 PRINTED_WRONG = 1e-2      # the printed filters leak at least this much
 ESTIMATE_RTOL = 0.05      # 'exact estimation': |mean residual - mean fault| <= 5 % of the mean fault
 TRANSIENT = 0.5           # a residual transient: peak |r| above this fraction of the threshold
+SHORT_PERIOD_TOL = math.radians(0.1)   # Fig. 1: alpha (rad) and q (rad/s) errors not discernible in a plot
+TABLE1_RTOL = 0.10        # Table 1: range ends within 10 % of the printed ones
 _SIM = ("fdi_sim",)
 
 
@@ -180,11 +185,42 @@ def check_transients(ws):
         numbers={"peak_over_threshold": peaks, "threshold": thr})
 
 
-def check_b747(ws):
-    return Outcome("not attempted", "-", "-",
-                   note="The 747-100/200 LPV model of the paper (nine scheduling parameters over h 3000-12000 m, V "
-                        "80-300 m/s, from NASA look-up tables) is not in the project; the FDI design runs on FASER. "
-                        "Table 1's printed ranges are checked against the text by tests/test_fdi_model.py.")
+def check_b747_fig1(ws):
+    m = ws.artifact("b747_fdi_model")
+    pc = m["pulse_check"]
+    err = dict(zip(pc["states"], pc["max_abs_error"]))
+    ok = err["alpha"] <= SHORT_PERIOD_TOL and err["q"] <= SHORT_PERIOD_TOL
+    return Outcome(
+        "reproduced" if ok else "refuted",
+        f"{abs(math.degrees(pc['amplitude_rad'])):g} deg elevator pulse for {pc['duration_s']:g} s at "
+        f"{pc['speed_m_s']:g} m/s, {pc['altitude_m']:g} m, {pc['t_final_s']:g} s: max |LPV - nonlinear| "
+        + ", ".join(f"{k} {v:.3g}" for k, v in err.items()) + " (SI)",
+        f"short period indistinguishable: max |alpha error| and max |q error| <= {SHORT_PERIOD_TOL:g} rad, rad/s "
+        f"(0.1 deg, 0.1 deg/s)", [ws.figure(ws.build_figure("b747_fig1_elevator_pulse.png"))],
+        note="The project's 747 (NASA CR-2144 derivatives, issue 13) and its affine LPV FDI model "
+             "(design/fdi/stabilizer_lpv.py), flown with rho from the LPV model's own state; the phugoid drifts "
+             "apart slowly (terms frozen at the reference), as in the paper's Fig. 1.", numbers=pc)
+
+
+def check_b747_table1(ws):
+    rows = ws.artifact("b747_fdi_model")["table1"]
+    rel = []
+    for r in rows:
+        span = max(abs(r["paper_min"]), abs(r["paper_max"]))
+        rel.append(max(abs(r["min"] - r["paper_min"]), abs(r["max"] - r["paper_max"])) / span)
+    ok = max(rel) <= TABLE1_RTOL
+    table = "\n".join(f"{r['name']:18s} {r['unit']:7s} model {r['min']:11.5g} .. {r['max']:11.5g}   printed "
+                      f"{r['paper_min']:11.5g} .. {r['paper_max']:11.5g}" for r in rows)
+    n_ok = sum(1 for x in rel if x <= TABLE1_RTOL)
+    return Outcome(
+        "reproduced" if ok else "different setup",
+        f"{n_ok} of {len(rows)} ranges within {TABLE1_RTOL:.0%} of the printed ends (worst end off by {max(rel):.3g} x "
+        f"the printed magnitude)", f"both ends of every range within {TABLE1_RTOL:.0%} of the printed ones",
+        note="Computed from the project's 747 LPV model over the stated envelope (h 3000-12000 m, alpha -2..10 deg, "
+             "V 80-300 m/s). The printed ranges belong to another envelope (1/V is V 150-280 m/s: the erratum row "
+             "szaszi.table1) and the control-derivative rows use the paper's own, unstated, units; where the "
+             "definitions match the orders agree (README, the 747's affine LPV model for FDI).",
+        numbers={"rows": rows, "relative_difference": rel}, details=table)
 
 
 CLAIMS = [
@@ -210,7 +246,13 @@ CLAIMS = [
     Claim("szaszi", "szaszi.transients", "Sec. 6, Fig. 7",
           "On the nonlinear model the elevator residual shows transients when the flight-path-angle command starts "
           "and stops (25 s and 100 s).", "transients at 25 s and 100 s", check_transients, _SIM),
-    Claim("szaszi", "szaszi.b747", "Sec. 4, Fig. 1, Table 1",
-          "The 747 LPV model matches the nonlinear model (elevator pulse) over the stated envelope.",
-          "'almost perfect approximation' of the short period", check_b747),
+    Claim("szaszi", "szaszi.fig1", "Sec. 4, Fig. 1",
+          "The 747 affine LPV model reproduces the nonlinear response to a 6 deg, 4 s elevator pulse; the short "
+          "period shows no discernible difference.", "'almost perfect approximation to the nonlinear model short "
+          "period'", check_b747_fig1, ("b747_fdi_model",)),
+    Claim("szaszi", "szaszi.table1-values", "Table 1, Appendix B",
+          "The nine scheduling parameters of the 747 longitudinal LPV model range over the printed values.",
+          "qbar 4103.9..43577 Pa, qbar/V 27.36..155.63, 1/V 0.0035714..0.0066667, gamma -0.349..0.349, "
+          "CL_basic qbar/V 0.539..179.8, dCL/ddel qbar/V 0.196..0.400, CD_Mach qbar 73.7..1350, dCm/ddel qbar "
+          "-448.4..-116.4, Cm_basic qbar -7012..4358", check_b747_table1, ("b747_fdi_model",)),
 ]

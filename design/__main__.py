@@ -179,6 +179,7 @@ def _add_grid(p):
 
 def build_parser():
     from design.common.cli_types import OneLineErrorParser
+    from design.common.output_paths import output_dir, output_file
     parser = OneLineErrorParser(prog="python -m design", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("trim", help="trim one flight condition")
@@ -189,11 +190,12 @@ def build_parser():
     p.set_defaults(func=cmd_linearize)
     p = sub.add_parser("locus", help="trim locus and Jacobian LPV set -> JSON")
     _add_grid(p)
-    p.add_argument("-o", "--output", required=True, help="artifact path (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="artifact path (JSON)")
     p.set_defaults(func=cmd_locus)
     p = sub.add_parser("demo", help="main job: locus, mode table, plots under build/")
     _add_grid(p)
-    p.add_argument("--output-dir", default=BUILD_DIR)
+    p.add_argument("--output-dir", type=output_dir, default=BUILD_DIR,
+                   help=f"folder of design/ and plots/ (default {BUILD_DIR})")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("stability", help="extended local stability (Shin, Definition 2) -> JSON (+ plot)")
     p.add_argument("--aircraft", default="faser")
@@ -206,8 +208,8 @@ def build_parser():
     p.add_argument("--settle-time", type=_finite("settle-time"), default=200.0, help="T of Eq. 5, s (default 200)")
     p.add_argument("--method", choices=("LSODA", "RK45", "DOP853", "Radau", "BDF"), default="LSODA")
     p.add_argument("--no-early-stop", action="store_true", help="integrate every point to t_final")
-    p.add_argument("-o", "--output", required=True, help="result path (JSON)")
-    p.add_argument("--plot-dir", default=None, help="write extended_stability.png here")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="result path (JSON)")
+    p.add_argument("--plot-dir", type=output_dir, default=None, help="write extended_stability.png here")
     p.set_defaults(func=cmd_stability)
     from design.fdi.cli import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
     add_fdi_parser(sub)

@@ -35,11 +35,12 @@ def cmd_validate(args):
 def build_parser():
     from fmus.components import DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS
     from design.common.cli_types import OneLineErrorParser
+    from design.common.output_paths import output_dir
     parser = OneLineErrorParser(prog="python -m fmus", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build the FMUs from the design artifacts")
-    p.add_argument("-o", "--output", default=DEFAULT_OUTPUT_DIR, help=f"output folder (default {DEFAULT_OUTPUT_DIR})")
-    p.add_argument("--artifacts", default=DEFAULT_ARTIFACTS_DIR,
+    p.add_argument("-o", "--output", type=output_dir, default=DEFAULT_OUTPUT_DIR, help=f"output folder (default {DEFAULT_OUTPUT_DIR})")
+    p.add_argument("--artifacts", type=output_dir, default=DEFAULT_ARTIFACTS_DIR,
                    help=f"design artifacts folder; missing ones are designed here (default {DEFAULT_ARTIFACTS_DIR})")
     p.add_argument("--only", nargs="+", choices=[s.key for s in FMU_SPECS], help="build only these FMUs")
     p.add_argument("--aircraft", default="faser", help="aircraft name (default faser)")

@@ -68,11 +68,12 @@ def cmd_hosts(args):
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
+    from design.common.output_paths import output_dir
     parser = OneLineErrorParser(prog="python -m harness", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")
     p.add_argument("scenario", help="scenario TOML file")
-    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR}; "
                                                            "missing FMUs are built there)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -82,7 +83,7 @@ def build_parser():
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
     p.set_defaults(func=cmd_check)
     p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
-    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
     p.add_argument("--stop-time", type=float, default=40.0, help="s (default 40)")
     p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")

@@ -10,6 +10,7 @@ closed-loop simulation.
 import numpy as np
 
 from design.closed_loop.simulation import Scenario, simulate_closed_loop
+from design.common.output_paths import output_dir, output_file
 from design.control.hinf import LTIController, design_hinf_controller
 
 # ---------------------------------------------------------------------- nonlinear check
@@ -101,8 +102,8 @@ def add_hinf_parser(subparsers):
                    help="trim airspeed, m/s (default: the data file's controller reference, else 25)")
     p.add_argument("--altitude", type=finite, default=None,
                    help="trim altitude, m (default: the data file's controller reference, else 100)")
-    p.add_argument("-o", "--output", required=True, help="controller artifact to write (JSON)")
-    p.add_argument("--plot-dir", default=None, help="write hinf_steps.png here")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="controller artifact to write (JSON)")
+    p.add_argument("--plot-dir", type=output_dir, default=None, help="write hinf_steps.png here")
     p.add_argument("--no-nonlinear-check", action="store_true", help="skip the nonlinear closed-loop steps")
     p.set_defaults(func=run_hinf_command)
     return p

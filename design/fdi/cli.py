@@ -5,6 +5,7 @@ and, on request, its plots (:mod:`design.fdi.plots`).
 import time
 
 from design.fdi.affine_lpv import load_model
+from design.common.output_paths import output_dir, output_file
 from design.fdi.geometric import bank_to_dict, design_filter_bank
 from design.fdi.plots import plot_filter_bank
 
@@ -16,7 +17,7 @@ def add_fdi_parser(subparsers):
                                           "faults (geometric LPV FDI, Szaszi et al.), from an affine LPV model "
                                           "file; writes the filter bank JSON.")
     p.add_argument("model", help="affine LPV model file (JSON)")
-    p.add_argument("-o", "--output", required=True, help="filter bank file to write (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="filter bank file to write (JSON)")
     p.add_argument("--decay-rate", type=float, default=0.0,
                    help="guaranteed decay rate of every filter, 1/s in the model's time unit (default 0: only "
                         "stable, which can leave very slow filters; the summary prints the slowest time constant)")
@@ -26,7 +27,7 @@ def add_fdi_parser(subparsers):
                    help="parameter values for the normalisation (default: the model's reference_rho, "
                         "else the centre of the box)")
     p.add_argument("--solver", default=None, help="cvxpy SDP solver (default CLARABEL, then SCS)")
-    p.add_argument("--plot-dir", default=None,
+    p.add_argument("--plot-dir", type=output_dir, default=None,
                    help="write fdi_filter_bank.png (eigenvalues and DC gains along each parameter) here")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fdi_command)

@@ -891,6 +891,7 @@ def plot_pulse_comparison(result, outdir):
 def add_fdi_model_parser(subparsers):
     """Register ``python -m design fdi-model --aircraft faser -o MODEL.json``."""
     from design.common.cli_types import finite_number as finite
+    from design.common.output_paths import output_dir, output_file
     p = subparsers.add_parser(
         "fdi-model", help="affine LPV longitudinal model for FDI -> JSON (affine LPV model file)",
         description="Trim at --speed/--altitude, build the affine LPV longitudinal model for FDI "
@@ -909,8 +910,8 @@ def add_fdi_model_parser(subparsers):
     p.add_argument("--alpha-range", type=finite, nargs=2, default=None, help="envelope, rad")
     p.add_argument("--altitude-range", type=finite, nargs=2, default=None, help="envelope, m")
     p.add_argument("--gamma-range", type=finite, nargs=2, default=None, help="envelope, rad")
-    p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
-    p.add_argument("--plot-dir", default=None,
+    p.add_argument("-o", "--output", type=output_file, required=True, help="model file to write (JSON)")
+    p.add_argument("--plot-dir", type=output_dir, default=None,
                    help="write the elevator-pulse comparison (nonlinear vs LPV, cf. the paper's Fig. 1) here")
     p.add_argument("--samples", type=int, default=2000, help="random states for the derivative check")
     p.set_defaults(func=run_fdi_model_command)

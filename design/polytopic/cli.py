@@ -70,6 +70,7 @@ import time
 import numpy as np
 
 from design.polytopic.aircraft_lpv import AXES, STATE_UNITS, TU_EXPONENTS, TX_EXPONENTS
+from design.common.output_paths import output_dir, output_file
 from design.polytopic.polytope import vertices
 from design.flight.stability_derivatives import DEFAULT_REGIONS, KNOWN_AIRCRAFT, FlightRegion
 from models import atmosphere as isa
@@ -82,12 +83,12 @@ SOLVERS = ("CLARABEL", "SCS")     # cvxpy solvers for the LMIs (imported only wh
 def add_arguments(p):
     """Options of the ``polytopic`` subcommand (argparse parser ``p``)."""
     p.add_argument("--aircraft", default="faser", choices=KNOWN_AIRCRAFT, help="faser or b747 (default faser)")
-    p.add_argument("-o", "--output", required=True, help="artifact path (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="artifact path (JSON)")
     for name, text in (("h-min", "m"), ("h-max", "m"), ("v-min", "m/s"), ("v-max", "m/s")):
         p.add_argument(f"--{name}", type=float, default=None, help=f"region bound, {text} (default: the aircraft's)")
     p.add_argument("--axes", nargs="+", choices=AXES, default=list(AXES), help="axes to design (default both)")
     p.add_argument("--grid", type=int, default=50, help="map grid points per parameter (default 50; 0: no maps)")
-    p.add_argument("--plots-dir", default=os.path.join("build", "plots", "polytopic"), help="where PNG plots go")
+    p.add_argument("--plots-dir", type=output_dir, default=os.path.join("build", "plots", "polytopic"), help="where PNG plots go")
     p.add_argument("--solver", default=SOLVERS[0], choices=SOLVERS, help="cvxpy solver for the LMIs")
     p.add_argument("--dsc-weights", default="transformed", choices=("transformed", "centre"),
                    help="GS-dsc LMI weights: Q = 0.1 I, R = 1 on x~, u~ as in the paper (default), or on x, u "

@@ -94,6 +94,7 @@ import scipy.sparse.linalg as spla
 
 from design.numerics import routh_hurwitz as rh
 from design.common.progress import ProgressBar
+from design.common.output_paths import output_dir, output_file
 from design.qlpv.grid import (INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS, GridError, deviation_form,
                         f_jacobian, longitudinal_grid, parse_grid_spec)
 from design.qlpv.lp import DEFAULT_WEIGHTS, DIRECTIONS, ELEMENT_NAMES, ELEMENTS as ELEMENTS_IJ, ShinLP, grid_differences
@@ -628,10 +629,10 @@ def add_qlpv_parser(sub):
                         "elevator manoeuvres (Figs. 5-6) against the nonlinear model, store the errors, plot")
     p.add_argument("--lateral", action="store_true",
                    help="also check the lateral-directional quasi-LPV form (Eq. 44) against the nonlinear model")
-    p.add_argument("--plot-dir", default=os.path.join("build", "plots"), help="plots (default build/plots)")
+    p.add_argument("--plot-dir", type=output_dir, default=os.path.join("build", "plots"), help="plots (default build/plots)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("-o", "--output", required=True, help="artifact path (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="artifact path (JSON)")
     p.set_defaults(func=cmd_qlpv)
     return p
 

@@ -85,10 +85,7 @@ class LtiControllerSlave(ProjectSlave):
         return y.tolist()
 
     def exit_initialization_mode(self):
-        names = [f"trim.{n}" for n in self.controller.inputs + self.controller.outputs]
-        for name, v in zip(names, list(self.u0) + list(self.y0)):
-            if not np.isfinite(v):
-                self.fail_setup(f"{name}: {float(v)!r} is not a finite number")
+        self.check_parameters_finite()
         self._drop_output()
         self.check_project_code()
 

@@ -229,6 +229,7 @@ class ProjectSlave(Fmi2Slave):
         self._feedthrough = {}      # output name -> tuple of input names (direct feedthrough)
         self._initial_deps = {}     # output name -> tuple of input/parameter names, or None (all)
         self._real_inputs = []      # (name, getter) of Real inputs, for the NaN check
+        self._real_parameters = []  # (name, getter) of Real parameters, checked at exitInitializationMode
         self._input_order = {}      # value reference of a Real input -> declaration index
         self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
         self.project_code_warnings = []
@@ -285,6 +286,8 @@ class ProjectSlave(Fmi2Slave):
         if causality == "input":
             self._input_order[var.value_reference] = len(self._real_inputs)
             self._real_inputs.append((name, getter))
+        elif causality == "parameter":
+            self._real_parameters.append((name, getter))
         return var
 
     def add_integer(self, name, causality, description, getter, setter=None, start=None, variability=None):
@@ -427,6 +430,16 @@ class ProjectSlave(Fmi2Slave):
         if not self._nonfinite:
             return None
         return self._nonfinite[min(self._nonfinite)]
+
+    def check_parameters_finite(self):
+        """Fail the set-up (:meth:`fail_setup`, fmi2Fatal) naming the first Real parameter that is NaN or infinite.
+
+        The common first check of every ``exit_initialization_mode``.
+        """
+        for name, getter in self._real_parameters:
+            value = getter()
+            if not math.isfinite(value):
+                self.fail_setup(f"{name}: {float(value)!r} is not a finite number")
 
     def inputs_are_finite(self, current_time):
         """False (after logging the input's name and value) when a Real input is NaN or infinite.

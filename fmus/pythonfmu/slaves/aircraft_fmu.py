@@ -182,6 +182,7 @@ class AircraftFmu(ProjectSlave):
             return [float("nan") if self._feedthrough_of(name) else v for name, v in zip(OUTPUT_NAMES, out)]
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail_setup(f"substeps: must be an integer >= 1, got {self.substeps!r}")
         self.x = [float(v) for v in self.x0]

@@ -158,6 +158,7 @@ class FaultInjectorFmu(ProjectSlave):
         self.outputs.invalidate()
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         try:
             self.schedule = self.build_schedule()
         except FaultError as err:

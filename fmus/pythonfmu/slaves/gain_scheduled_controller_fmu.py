@@ -91,6 +91,7 @@ class GainScheduledControllerFmu(ProjectSlave):
         return self._y
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         self._y = None
         self.check_project_code()
 

@@ -100,6 +100,7 @@ def cmd_linearize(args):
 
 def _run_locus(args):
     from design.flight.locus import locus_artifact, trim_locus
+    check_locus_size(args)
     model = _model(args)
     speeds = np.linspace(args.speed_min, args.speed_max, args.n_speeds)
     points = trim_locus(model, speeds, args.altitudes, args.gamma, thrust_limit="none")
@@ -154,8 +155,40 @@ def _grid_spec(text):
     return nv, na
 
 
+MAX_STABILITY_POINTS = 2500
+"""Most grid points of ``stability`` (50 x 50): each is a nonlinear simulation, about 0.2 s with the early stop
+over the default 300 s horizon (up to several seconds without it)."""
+STABILITY_SECONDS_PER_POINT = 0.2
+MAX_STABILITY_HORIZON_S = 10_000.0
+MAX_EQUILIBRIA = 500
+MAX_LOCUS_POINTS = 10_000
+"""Most trim points of ``locus`` and ``demo`` (speeds x altitudes); each trim with its linearisation and modes
+costs about 20 ms."""
+LOCUS_SECONDS_PER_POINT = 0.02
+
+
+def check_stability_size(args):
+    """The stability command's size guards (before any work)."""
+    from design.common.cost_limits import check_size
+    nv, na = args.grid
+    horizon = args.t_final / 300.0
+    check_size("grid", nv * na, MAX_STABILITY_POINTS, "grid points",
+               seconds_per_unit=STABILITY_SECONDS_PER_POINT * max(horizon, 1.0))
+    check_size("n-equilibria", args.n_equilibria, MAX_EQUILIBRIA, "equilibria")
+    if not 0.0 < args.t_final <= MAX_STABILITY_HORIZON_S:
+        raise ValueError(f"t-final: must be in (0, {MAX_STABILITY_HORIZON_S:g}] s, got {args.t_final:g} "
+                         f"(each grid point is simulated over it)")
+
+
+def check_locus_size(args):
+    from design.common.cost_limits import check_size
+    check_size("n-speeds", args.n_speeds * len(args.altitudes), MAX_LOCUS_POINTS, "trim points (speeds x altitudes)",
+               seconds_per_unit=LOCUS_SECONDS_PER_POINT)
+
+
 def cmd_stability(args):
     from design.flight.extended_stability import extended_stability, summarize_stability, write_stability_outputs
+    check_stability_size(args)
     result = extended_stability(
         _model(args), altitude=args.altitude, grid=args.grid, n_equilibria=args.n_equilibria,
         epsilon=args.epsilon, t_final=args.t_final, settle_time=args.settle_time,

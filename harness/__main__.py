@@ -65,6 +65,20 @@ def cmd_hosts(args):
     return 0
 
 
+MAX_HOSTS_STOP_TIME_S = 600.0
+"""Longest comparison run of ``hosts``: every host logs every signal at 100 Hz (60000 points each)."""
+
+
+def host_stop_time(text):
+    """argparse type of ``hosts --stop-time``: a number of seconds in [35, MAX_HOSTS_STOP_TIME_S]."""
+    from design.common.cli_types import finite_number
+    value = finite_number(text)
+    if not 35.0 <= value <= MAX_HOSTS_STOP_TIME_S:
+        raise argparse.ArgumentTypeError(f"must be in [35, {MAX_HOSTS_STOP_TIME_S:g}] s (the comparison case's "
+                                         f"faults end at 35 s), got {value:g}")
+    return value
+
+
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
@@ -85,7 +99,8 @@ def build_parser():
     p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
-    p.add_argument("--stop-time", type=float, default=40.0, help="s (default 40)")
+    p.add_argument("--stop-time", type=host_stop_time, default=40.0,
+                   help=f"s, in [35, {MAX_HOSTS_STOP_TIME_S:g}] (faults until 35 s; default 40)")
     p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")
     p.add_argument("--fmucontainer", default=None, help="fmu-manipulation-toolbox fmucontainer (default: on PATH)")
     p.set_defaults(func=cmd_hosts)

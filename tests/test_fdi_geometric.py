@@ -490,7 +490,7 @@ def test_cli_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr
     bank = json.loads(out.read_text())
     assert [f["fault"] for f in bank["filters"]] == ["f1", "f2"]
-    assert bank["created_by"]["model_file"] == os.path.abspath(APPENDIX_MODEL_PATH)
+    assert bank["created_by"]["model_file"] == os.path.basename(APPENDIX_MODEL_PATH)   # no absolute path
     assert bank["created_by"]["options"]["decay_rate"] == 0.5
     assert "wrote" in proc.stdout
 

@@ -719,7 +719,8 @@ def add_fdi_sim_parser(subparsers):
     p.add_argument("--loss-floor", type=float, default=0.1,
                    help="threshold floor: half the residual of this loss of effectiveness at trim (default 0.1)")
     p.add_argument("--no-lpv", action="store_true", help="skip the runs on the affine LPV plant")
-    p.add_argument("--output-dir", type=output_dir, default=os.path.join("build", "fdi"), help="results, CSV and plots (default build/fdi)")
+    p.add_argument("--output-dir", type=output_dir, default=os.path.join("build", "fdi"),
+                   help="results, CSV and plots (default build/fdi)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fdi_sim_command)
     return p

@@ -2,6 +2,7 @@
 filter bank (:mod:`design.fdi.geometric`), print its checks, write the bank file
 and, on request, its plots (:mod:`design.fdi.plots`).
 """
+import sys
 import time
 
 from design.fdi.affine_lpv import load_model
@@ -29,7 +30,7 @@ def add_fdi_parser(subparsers):
     p.add_argument("--solver", default=None, help="cvxpy SDP solver (default CLARABEL, then SCS)")
     p.add_argument("--plot-dir", type=output_dir, default=None,
                    help="write fdi_filter_bank.png (eigenvalues and DC gains along each parameter) here")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no LMI size and time lines")
     p.set_defaults(func=run_fdi_command)
     return p
 
@@ -43,7 +44,7 @@ def run_fdi_command(args):
                "reference_rho": args.reference_rho, "solver": args.solver}
     t0 = time.perf_counter()
     designs = design_filter_bank(model, args.decay_rate, not args.no_normalize, args.reference_rho,
-                                 args.solver, progress=not args.quiet)
+                                 args.solver, progress=not args.quiet, log=None if args.quiet else sys.stdout)
     elapsed = time.perf_counter() - t0
     bank = bank_to_dict(designs, model, options)
     os.makedirs(os.path.dirname(os.path.abspath(args.output)), exist_ok=True)

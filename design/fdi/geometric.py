@@ -55,6 +55,7 @@ needed for pointwise normalisation and the format does not carry one.
 Errata of the printed Appendix A are shown in :mod:`design.fdi.examples` and
 ``tests/test_fdi_geometric.py``.
 """
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -370,7 +371,34 @@ def _normalized_box(rho_min, rho_max):
     return c, h
 
 
-def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None):
+MAX_PARAMETERS = 12
+"""Most scheduling parameters a design takes: 2^12 = 4096 LMI vertices, and the check grid has at least
+3 points per parameter (3^12 = 531441 points; 22 parameters asked for 3^22, a 234 GiB allocation)."""
+MAX_LMI_ROWS = 100_000
+"""Most scalar rows of one vertex LMI, vertices x n(n+1)/2 with n the number of states (the filter order is at
+most n). Measured on 2 cores: 19 states and 16 vertices (3040 rows) 37 s for two filters, FASER (5 states,
+512 vertices, 7680 rows) 3 s; the limit is about 20 minutes; 30 states over 512 vertices would be 238080."""
+
+
+def lmi_rows(n_vertices, n):
+    """Scalar rows of the vertex LMI: n_vertices blocks of the symmetric n x n."""
+    return n_vertices * n * (n + 1) // 2
+
+
+def check_design_size(model):
+    """Refuse, before any work, a model whose design would not end: FDIDesignError naming what is too large."""
+    p, n = model.n_parameters, model.n_states
+    if p > MAX_PARAMETERS:
+        raise FDIDesignError(f"model: {p} scheduling parameters give 2^{p} = {2 ** p} LMI vertices and a check "
+                             f"grid of 3^{p} points; the limit is {MAX_PARAMETERS} parameters "
+                             f"({2 ** MAX_PARAMETERS} vertices)")
+    rows = lmi_rows(2 ** p, n)
+    if rows > MAX_LMI_ROWS:
+        raise FDIDesignError(f"model: {n} states over {2 ** p} vertices: the vertex LMI would have {rows} scalar rows "
+                             f"({2 ** p} x {n}*{n + 1}/2); the limit is {MAX_LMI_ROWS} (about 20 minutes on 2 cores)")
+
+
+def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None, log=None, label="filter"):
     """Affine ``D1(rho)`` and ``X`` from the vertex LMI of Eq. 16 (Eqs. 43-46).
 
     Solved in normalised parameters ``delta_i = (rho_i - c_i)/h_i`` in [-1, 1]
@@ -394,6 +422,8 @@ def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None):
     A0 : array (N+1, k, k);  M : array (q, k);  rho_min, rho_max : arrays (N,)
     decay_rate : float >= 0, a (1/s in the model's time unit)
     solver : cvxpy solver name, default CLARABEL (then SCS)
+    log : text stream, optional: a line saying what is solved and how big before the solve, and its time after
+    label : str, what the LMI is for (in the log lines)
 
     Returns
     -------
@@ -427,6 +457,11 @@ def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None):
     spread = cp.norm(K[0] @ M, "fro") + sum(cp.norm(E[l], "fro") for l in range(1, T))
     prob = cp.Problem(cp.Minimize(t + spread / s), cons)
     solvers = [solver] if solver else ["CLARABEL", "SCS"]
+    n_vertices = 2 ** (T - 1)
+    if log is not None:
+        log.write(f"{label}: vertex LMI (Eq. 16): {n_vertices} vertices of {k}x{k}, {lmi_rows(n_vertices, k)} scalar "
+                  f"rows, {k * (k + 1) // 2 + T * k * q + 1} unknowns; solving with {' then '.join(solvers)} ...\n")
+        log.flush()
     status, used, t0 = None, None, time.perf_counter()
     for name in solvers:
         try:
@@ -436,7 +471,9 @@ def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None):
         status, used = prob.status, name
         if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE, cp.UNBOUNDED):
             break          # a definite answer; only errors and inaccurate failures try the next solver
-    solve_time = time.perf_counter() - t0
+    if log is not None:
+        log.write(f"{label}: {status} ({used}) in {time.perf_counter() - t0:.2f} s\n")
+        log.flush()
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or X.value is None:
         raise FDIDesignError(f"LMI (Eq. 16) infeasible (status {status}) at decay rate {decay_rate:g}: "
                              f"no affine D1(rho) makes A0(rho) + D1(rho) M quadratically stable over the "
@@ -448,7 +485,7 @@ def stabilizing_gain(A0, M, rho_min, rho_max, decay_rate=0.0, solver=None):
     D1[0] = Dt[0] - np.tensordot(c, D1[1:], axes=1)
     info = {"status": status, "solver": used, "decay_rate": float(decay_rate), "t": float(t.value),
             "margin": LMI_MARGIN * s,
-            "n_vertices": 2 ** (T - 1), "solve_time_s": solve_time}
+            "n_vertices": 2 ** (T - 1)}
     return D1, Xv, info
 
 
@@ -540,7 +577,7 @@ def _summarize_gain(G):
 # ------------------------------------------------------------ the bank
 
 def design_filter(model, analysis, decay_rate=0.0, normalize=True, reference_rho=None, solver=None,
-                  points=None):
+                  points=None, log=None):
     """Design and check the residual generator of one fault (steps 5-9 and the checks).
 
     Parameters
@@ -552,6 +589,7 @@ def design_filter(model, analysis, decay_rate=0.0, normalize=True, reference_rho
     reference_rho : array (N,), default the model file's ``reference_rho`` if given, else the centre of the box
     solver : cvxpy solver name or None
     points : array (G, N) of check points, default :func:`check_points`
+    log : text stream for the LMI's size and time (see :func:`stabilizing_gain`), optional
 
     Returns
     -------
@@ -567,7 +605,8 @@ def design_filter(model, analysis, decay_rate=0.0, normalize=True, reference_rho
     else:
         ref = 0.5 * (lo + hi)
     design = quotient_pieces(model, analysis)
-    D1, X, info = stabilizing_gain(design.A0, design.M, lo, hi, decay_rate, solver)
+    D1, X, info = stabilizing_gain(design.A0, design.M, lo, hi, decay_rate, solver, log=log,
+                                   label=f"filter '{design.fault}'")
     try:
         assemble(design, D1, model)
     except np.linalg.LinAlgError as err:
@@ -642,7 +681,7 @@ def _unscale(design, d):
 
 
 def design_filter_bank(model, decay_rate=0.0, normalize=True, reference_rho=None, solver=None, progress=True,
-                       balance=True):
+                       balance=True, log=None):
     """Design the whole bank: one filter per fault, each blind to all other faults.
 
     Parameters
@@ -651,6 +690,7 @@ def design_filter_bank(model, decay_rate=0.0, normalize=True, reference_rho=None
     decay_rate, normalize, reference_rho, solver : see :func:`design_filter`
     progress : bool, progress bar on stderr
     balance : bool, design on the state-balanced model (:func:`balance_states`), default True
+    log : text stream for each filter's LMI size and solve time, optional
 
     Returns
     -------
@@ -658,9 +698,11 @@ def design_filter_bank(model, decay_rate=0.0, normalize=True, reference_rho=None
 
     Raises
     ------
-    IsolationError (Proposition 4 fails), FDIDesignError (LMI infeasible, failed checks).
+    IsolationError (Proposition 4 fails), FDIDesignError (LMI infeasible, failed checks, a model too large:
+    :func:`check_design_size`, before any work).
     """
     from design.common.progress import ProgressBar
+    check_design_size(model)
     if not np.isfinite(decay_rate) or decay_rate < 0:
         raise FDIDesignError(f"decay_rate: must be a finite number >= 0, got {decay_rate}")
     if reference_rho is not None:
@@ -678,7 +720,8 @@ def design_filter_bank(model, decay_rate=0.0, normalize=True, reference_rho=None
     bar = ProgressBar(len(analyses), "fdi filters", stream=sys.stderr if progress and sys.stderr.isatty() else None)
     with bar:
         for a in analyses:
-            designs.append(_unscale(design_filter(work, a, decay_rate, normalize, reference_rho, solver, pts), d))
+            designs.append(_unscale(design_filter(work, a, decay_rate, normalize, reference_rho, solver, pts,
+                                                  log=log), d))
             bar.update()
     return designs
 
@@ -720,11 +763,16 @@ def bank_to_dict(designs, model, options=None):
         "states": list(model.states), "inputs": list(model.inputs), "outputs": list(model.outputs),
         "filters": filters,
         "created_by": {"tool": "design.fdi.geometric", "command": "python -m design fdi",
-                       "model_file": model.source.get("path"), "model_sha256": model.source.get("sha256"),
+                       "model_file": _file_name(model.source.get("path")), "model_sha256": model.source.get("sha256"),
                        "model_description": model.description,
                        "options": dict(options or {}),
                        "rank_rtol": ss.RANK_RTOL, "lmi_margin": LMI_MARGIN},
     }
+
+
+def _file_name(path):
+    """The model file's name without its folder (the bank is embedded in FMUs: no absolute path, see sha256)."""
+    return None if path is None else os.path.basename(path)
 
 
 # ------------------------------------------------------------ command line

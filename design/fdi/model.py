@@ -918,12 +918,20 @@ def add_fdi_model_parser(subparsers):
     return p
 
 
+MAX_SAMPLES = 100_000
+"""Most random states of the derivative check of ``fdi-model`` (each an evaluation of both models)."""
+
+
 def run_fdi_model_command(args):
     """Body of ``python -m design fdi-model`` (raises ValueError subclasses with one-line messages)."""
     import json
     import os
+    from design.common.cost_limits import check_size
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
+    if args.samples < 1:
+        raise FDIModelError(f"samples: must be at least 1, got {args.samples}")
+    check_size("samples", args.samples, MAX_SAMPLES, "random states")
     data = load_aircraft(args.aircraft, inertia_set=args.inertia_set)
     plant = AircraftPlant(data)
     if "stabilizer" in plant.surfaces:       # the 747 of the FDI paper: its own inputs and parameters

@@ -47,7 +47,8 @@ Object with:
   - ``gs_dsc``: ``X`` (n x n), ``M`` (list of the four m x n matrices M~_i),
     ``Q``, ``R`` (the LMI weights on x~, u~; ``weights_act_on`` says how
     they were chosen, ``--dsc-weights``), ``cost_bound``, ``solver``,
-    ``status``, ``solve_time_s``, ``checks`` (LMI and closed-loop checks);
+    ``status``, ``checks`` (LMI and closed-loop checks; solve times are printed, not stored: the FMUs
+    embed this file and must not depend on the machine's speed);
     the gain of u = -F x is (Eq. 23)
     ``F(theta) = T_u(theta) M~(theta) E~(theta)^-T X^-1 T_x(theta)^-1`` with
     ``M~(theta) = sum_i alpha_i(theta) M~_i``, ``E~(theta) = sum_i alpha_i(theta) E~_i``;
@@ -72,6 +73,7 @@ import numpy as np
 from design.polytopic.aircraft_lpv import AXES, STATE_UNITS, TU_EXPONENTS, TX_EXPONENTS
 from design.common.output_paths import output_dir, output_file
 from design.polytopic.polytope import vertices
+from design.common.cost_limits import check_size
 from design.flight.stability_derivatives import DEFAULT_REGIONS, KNOWN_AIRCRAFT, FlightRegion
 from models import atmosphere as isa
 
@@ -138,7 +140,7 @@ def axis_record(design, maps_summary=None, plots=None):
                           for i in range(len(V))],
         "gs_dsc": {"X": _mat(gs.X), "M": [_mat(M) for M in gs.M], "Q": _mat(gs.Q), "R": _mat(gs.R),
                    "cost_bound": gs.cost_bound, "solver": gs.solver, "status": gs.status,
-                   "solve_time_s": gs.solve_time, "checks": gs.checks,
+                   "checks": gs.checks,
                    "gain_formula": "F(theta) = T_u(theta) M~(theta) E~(theta)^-T X^-1 T_x(theta)^-1"},
         "check_values": [{"theta": list(map(float, th)), "F": _mat(design.gain("DSC", th))} for th in checks],
         "gs_ss": {"X": _mat(ctrl["SS"].X), "M": [_mat(M) for M in ctrl["SS"].M],
@@ -154,12 +156,20 @@ def axis_record(design, maps_summary=None, plots=None):
     return rec
 
 
+MAX_MAP_POINTS = 40_000
+"""Most points of a nu-gap / margin map (``--grid`` 200): each point costs about 12 ms per axis (50 x 50 maps of
+both axes take about a minute), so 200 x 200 is about 16 minutes."""
+MAP_SECONDS_PER_POINT = 0.012
+
+
 def run(args):
     """Build, synthesise, map and write; returns the artifact dict."""
     from design.polytopic.design import build_design
     from design.polytopic.maps import compute_maps, initial_responses, plot_maps, plot_responses, summarize_maps
     if args.grid != 0 and args.grid < 2:
         raise ValueError(f"grid: must be 0 (no maps) or at least 2, got {args.grid}")
+    check_size("grid", args.grid ** 2, MAX_MAP_POINTS, "map points (grid x grid)",
+               seconds_per_unit=MAP_SECONDS_PER_POINT * len(args.axes))
     region = region_from_args(args)
     model = None
     if args.aircraft == "faser":
@@ -201,8 +211,8 @@ def run(args):
             "isa": _isa_block(region)},
         "derivatives": derivs.as_dict(),
         "axes": axes,
-        "elapsed_s": time.perf_counter() - start,
     }
+    elapsed = time.perf_counter() - start
     path = args.output
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     with open(path, "w") as fh:

@@ -93,6 +93,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from design.numerics import routh_hurwitz as rh
+from design.common.cost_limits import check_size
 from design.common.progress import ProgressBar
 from design.common.output_paths import output_dir, output_file
 from design.qlpv.grid import (INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS, GridError, deviation_form,
@@ -637,11 +638,21 @@ def add_qlpv_parser(sub):
     return p
 
 
+MAX_GRID_POINTS = 10_000
+"""Most (V, alpha) grid points of ``qlpv`` (100 x 100). Measured for the shin method on 2 cores: 10 x 10 6.4 s
+and 133 MB, 30 x 30 12 s and 176 MB, 60 x 60 90 s and 322 MB: about 55 KB per point, and a time per point that
+grows with the LP (25 ms per point at 60 x 60); 1000 x 1000 reached 17.5 GB within a minute."""
+SECONDS_PER_POINT = 0.025
+BYTES_PER_POINT = 55e3
+
+
 def cmd_qlpv(args):
     from models.aircraft_data import load_aircraft
     from models.rigid_body import RigidBodyModel
 
     nV, nA = parse_grid_spec(args.grid)
+    check_size("grid", nV * nA, MAX_GRID_POINTS, "grid points", seconds_per_unit=SECONDS_PER_POINT,
+               bytes_per_unit=BYTES_PER_POINT)
     if not math.isfinite(args.altitude):
         raise ValueError(f"altitude: must be finite, got {args.altitude!r}")
     model = RigidBodyModel(load_aircraft(args.aircraft, inertia_set=args.inertia_set))

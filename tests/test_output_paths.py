@@ -11,7 +11,7 @@ import pytest
 from design.common.output_paths import OutputPathError, check_output_path, output_dir, output_file
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OUTPUT_OPTIONS = ("-o", "--output", "--output-dir", "--plot-dir", "--plots-dir", "--artifacts")
+OUTPUT_OPTIONS = ("-o", "--output", "--output-dir", "--plot-dir", "--plots-dir", "--artifacts", "--build-dir")
 
 
 def _parsers():
@@ -85,6 +85,8 @@ CASES = [
     (("design", "stability", "-o", "s.json", "--plot-dir", "{file}"), "--plot-dir", "is a file"),
     (("design", "fdi-sim", "--output-dir", "{file}"), "--output-dir", "is a file"),
     (("design", "demo", "--output-dir", "/proc/demo"), "--output-dir", "does not take new files"),
+    (("design", "report", "-o", "{file}"), "-o/--output", "is a file"),
+    (("design", "report", "-o", "{dir}/r", "--build-dir", "{file}/b"), "--build-dir", "not a folder"),
     (("fmus", "build", "-o", "{file}"), "-o/--output", "is a file"),
     (("fmus", "build", "-o", "{dir}/f", "--artifacts", "{file}/d"), "--artifacts", "not a folder"),
     (("harness", "run", "harness/scenarios/nominal.toml", "-o", "{file}"), "-o/--output", "is a file"),
@@ -105,7 +107,7 @@ def test_cli_refuses_an_unwritable_output_before_any_work(tmp_path, regular_file
     assert sorted(os.listdir(tmp_path)) == ["a_file"]        # nothing was made
 
 
-@pytest.mark.parametrize("k", [0, 10, 12])     # one command of each CLI, as a user runs it
+@pytest.mark.parametrize("k", [0, 12, 14])     # one command of each CLI, as a user runs it
 def test_cli_process_exits_2_with_one_line(tmp_path, regular_file, k):
     args, option, where = CASES[k]
     proc = _cli(*[a.format(file=regular_file, dir=str(tmp_path)) for a in args])

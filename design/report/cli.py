@@ -15,6 +15,7 @@ import os
 import sys
 import time
 
+from design.common.output_paths import output_dir
 from design.common.progress import ProgressBar
 from design.report.registry import PAPERS, all_claims, run_check
 from design.report.workspace import SIZES, Workspace
@@ -60,8 +61,9 @@ def _json_default(obj):
 def add_report_parser(sub):
     """Register ``python -m design report``."""
     p = sub.add_parser("report", help="static HTML report of every checkable claim of the three papers")
-    p.add_argument("-o", "--output", default=None, help="report directory (e.g. build/report)")
-    p.add_argument("--build-dir", default="build", help="design artifacts: reused when up to date, else made here")
+    p.add_argument("-o", "--output", type=output_dir, default=None, help="report directory (e.g. build/report)")
+    p.add_argument("--build-dir", type=output_dir, default="build",
+                   help="design artifacts: reused when up to date, else made here")
     p.add_argument("--size", choices=tuple(SIZES), default="full",
                    help="full: the papers' grids (default, a few minutes); quick: small grids, short FDI scenario")
     p.add_argument("--force", action="store_true", help="remake every artifact")

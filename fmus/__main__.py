@@ -14,7 +14,7 @@ import sys
 def cmd_build(args):
     from fmus.build import build_fmus
     manifest = build_fmus(args.output, args.artifacts, only=args.only, aircraft=args.aircraft,
-                          substeps=args.substeps)
+                          substeps=args.substeps, backend=args.backend, fmi_version=args.fmi_version)
     for key, entry in manifest["fmus"].items():
         print(f"{key:18s} {args.output}/{entry['file']}  sha256 {entry['sha256'][:16]}")
     return 0
@@ -45,6 +45,10 @@ def build_parser():
     p.add_argument("--only", nargs="+", choices=[s.key for s in FMU_SPECS], help="build only these FMUs")
     p.add_argument("--aircraft", default="faser", help="aircraft name (default faser)")
     p.add_argument("--substeps", type=int, default=1, help="aircraft FMU default RK4 substeps (default 1)")
+    p.add_argument("--backend", choices=("pythonfmu", "native"), default="pythonfmu",
+                   help="pythonfmu (Python slaves, FMI 2.0; the default) or native (C, no Python at run time)")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the native FMUs (default 2; pythonfmu: 2 only)")
     p.set_defaults(func=cmd_build)
     p = sub.add_parser("validate", help="fmpy validation of FMU files")
     p.add_argument("fmus", nargs="+")

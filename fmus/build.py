@@ -6,7 +6,7 @@
    (default ``build/design``), running the design step that writes each
    missing one (:func:`fmus.components.ensure_artifacts`);
 2. builds each FMU of :data:`fmus.components.FMU_SPECS` with the backend
-   (today :mod:`fmus.pythonfmu.build`; a native backend goes in ``fmus/native/``);
+   (:mod:`fmus.pythonfmu.build` by default, or the C backend :mod:`fmus.native.build`);
 3. validates every FMU with ``fmpy.validation.validate_fmu`` (a problem
    fails the build) and writes ``DIR/build_manifest.json``.
 """
@@ -17,7 +17,8 @@ import sys
 from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, ensure_artifacts,
                              spec_by_key)
 from fmus.packaging import sha256_of, validate
-from fmus.pythonfmu.build import build_fmu
+
+BACKENDS = ("pythonfmu", "native")
 
 
 
@@ -35,8 +36,10 @@ def _check_aircraft(aircraft):
 
 
 def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, only=None, aircraft="faser",
-               substeps=1, log=sys.stderr):
+               substeps=1, log=sys.stderr, backend="pythonfmu", fmi_version=2):
     """Build the FMUs (all, or the keys in ``only``) into ``out_dir``.
+
+    ``backend`` "pythonfmu" (FMI 2.0 only) or "native" (C, ``fmi_version`` 2 or 3, :mod:`fmus.native`).
 
     Returns
     -------
@@ -45,9 +48,23 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     """
     from design.common.progress import ProgressBar
     _check_aircraft(aircraft)
+    if backend not in BACKENDS:
+        raise FmuBuildError(f"backend: {backend!r} is not one of {', '.join(BACKENDS)}")
+    if fmi_version not in (2, 3):
+        raise FmuBuildError(f"fmi-version: must be 2 or 3, got {fmi_version!r}")
+    if backend == "pythonfmu" and fmi_version != 2:
+        raise FmuBuildError("fmi-version: the pythonfmu backend builds FMI 2.0 only (use --backend native for 3)")
+    if backend == "native":
+        from fmus.native.build import build_native_fmu
+
+        def build_fmu(spec, out, paths, ac, sub):
+            return build_native_fmu(spec, out, paths, ac, sub, fmi_version)
+    else:
+        from fmus.pythonfmu.build import build_fmu
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
-    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "fmus": {}}
+    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "backend": backend,
+                "fmi_version": fmi_version, "fmus": {}}
     old = _read_manifest(out_dir)
     with ProgressBar(len(specs), "building FMUs", stream=log) as bar:
         for spec in specs:

@@ -1,0 +1,127 @@
+"""Build one native FMU: generate ``model_data.h``, stage the C sources, compile them with the system C
+compiler into ``binaries/<platform>/<modelIdentifier>.<ext>``, write the model description, pack the
+archive reproducibly and validate it with fmpy.
+
+The compiler is ``$CC`` (default ``cc``) with ``-std=c99 -O2 -Wall -Wextra -Werror -ffp-contract=off``
+(no fused multiply-add: the C must round like the Python model) and ``-lm``. The FMI headers are the
+ones fmpy ships (``fmpy/c-code``), copied into ``sources/`` so that the sources compile anywhere.
+"""
+import hashlib
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+
+from fmus.components import FmuBuildError
+from fmus.native.codegen import GENERATORS, header
+from fmus.native.description import slave_description
+from fmus.native.model_xml import build_description, fmi2_description, fmi3_description, to_bytes
+from fmus.packaging import normalize_zip, validate
+
+C_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "c")
+COMMON_SOURCES = ("runtime.h", "runtime.c", "plant.h", "plant.c", "linalg.h", "linalg.c")
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-fvisibility=default")
+
+
+def platform_folder(fmi_version):
+    """binaries/ subfolder and library extension of this machine."""
+    machine = platform.machine().lower()
+    system = platform.system()
+    if fmi_version == 2:
+        bits = "64" if sys.maxsize > 2 ** 32 else "32"
+        folder = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}.get(system, system.lower()) + bits
+    else:
+        arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+        folder = f"{arch}-" + {"Linux": "linux", "Darwin": "darwin", "Windows": "windows"}.get(system, system.lower())
+    ext = {"Darwin": ".dylib", "Windows": ".dll"}.get(system, ".so")
+    return folder, ext
+
+
+def fmi_header_dir():
+    import fmpy
+    return os.path.join(os.path.dirname(fmpy.__file__), "c-code")
+
+
+def compiler():
+    return os.environ.get("CC", "cc")
+
+
+def build_native_fmu(spec, out_dir, artifact_paths, aircraft="faser", substeps=1, fmi_version=2):
+    """Build, normalise and validate one native FMU; returns its path."""
+    if spec.key not in GENERATORS:
+        raise FmuBuildError(f"{spec.key}: the native backend has no C implementation of this FMU yet")
+    if fmi_version not in (2, 3):
+        raise FmuBuildError(f"fmi-version: must be 2 or 3, got {fmi_version!r}")
+    c_file, generator = GENERATORS[spec.key]
+    desc = slave_description(spec, artifact_paths, aircraft, substeps)
+    api = f"fmi{fmi_version}_api.c"
+    sources = {}
+    for name in COMMON_SOURCES + (c_file, api):
+        with open(os.path.join(C_DIR, name), "rb") as fh:
+            sources[name] = fh.read()
+    for name in FMI_HEADERS[fmi_version]:
+        with open(os.path.join(fmi_header_dir(), name), "rb") as fh:
+            sources[name] = fh.read()
+    component = generator(desc)
+    digest = hashlib.sha256()
+    for name in sorted(sources):
+        digest.update(name.encode() + b"\0" + sources[name])
+    digest.update("\n".join(component).encode())
+    if fmi_version == 2:
+        root, guid = fmi2_description(desc, spec.model_identifier, digest.digest(), sorted(sources))
+    else:
+        root, guid = fmi3_description(desc, spec.model_identifier, digest.digest())
+    sources["model_data.h"] = header(desc, guid, component).encode()
+    os.makedirs(out_dir, exist_ok=True)
+    folder, ext = platform_folder(fmi_version)
+    with tempfile.TemporaryDirectory(prefix=f"native_{spec.key}_") as tmp:
+        src_dir = os.path.join(tmp, "sources")
+        os.makedirs(src_dir)
+        for name, data in sources.items():
+            with open(os.path.join(src_dir, name), "wb") as fh:
+                fh.write(data)
+        if fmi_version == 3:
+            with open(os.path.join(src_dir, "buildDescription.xml"), "wb") as fh:
+                fh.write(to_bytes(build_description(spec.model_identifier, sorted(sources))))
+        bin_dir = os.path.join(tmp, "binaries", folder)
+        os.makedirs(bin_dir)
+        library = os.path.join(bin_dir, spec.model_identifier + ext)
+        compile_library(src_dir, sorted(n for n in sources if n.endswith(".c")), library, tmp)
+        with open(os.path.join(tmp, "modelDescription.xml"), "wb") as fh:
+            fh.write(to_bytes(root))
+        raw = os.path.join(tmp, "raw.fmu")
+        target = os.path.join(out_dir, f"{spec.model_identifier}.fmu")
+        _pack(tmp, raw)
+        normalize_zip(raw, target)
+    problems = validate(target)
+    if problems:
+        raise FmuBuildError(f"{spec.key}: fmpy validation: {problems[0]} ({len(problems)} problem(s))")
+    return target
+
+
+def _pack(tmp, raw):
+    import zipfile
+    with zipfile.ZipFile(raw, "w") as z:
+        for dirpath, _, filenames in os.walk(tmp):
+            for fn in filenames:
+                path = os.path.join(dirpath, fn)
+                rel = os.path.relpath(path, tmp).replace(os.sep, "/")
+                if rel == "raw.fmu":
+                    continue
+                z.write(path, rel)
+
+
+def compile_library(src_dir, c_files, library, work_dir, extra_flags=()):
+    """cc CFLAGS -shared -o library sources... -lm in ``src_dir``; FmuBuildError with the compiler's first error."""
+    cmd = [compiler(), *CFLAGS, *extra_flags, f"-ffile-prefix-map={work_dir}=.", "-shared", "-I", ".",
+           "-o", library, *c_files, "-lm"]
+    try:
+        proc = subprocess.run(cmd, cwd=src_dir, capture_output=True, text=True)
+    except OSError as err:
+        raise FmuBuildError(f"C compiler {compiler()!r}: cannot run it ({err}); set CC") from None
+    if proc.returncode != 0:
+        lines = [ln for ln in proc.stderr.splitlines() if "error" in ln] or proc.stderr.splitlines() or ["no message"]
+        raise FmuBuildError(f"C compiler: {lines[0]}")

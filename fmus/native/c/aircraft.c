@@ -1,0 +1,153 @@
+/* Native aircraft FMU: the plant of models/plant.py (see fmus/pythonfmu/slaves/aircraft_fmu.py for the
+ * variables and their meaning; the same variables, value references and start values). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "runtime.h"
+#include "plant.h"
+#include "model_data.h"
+
+static const char *CHANNEL_NAMES[7] = {"thrust", "elevator", "right_aileron", "left_aileron", "right_flap",
+                                       "left_flap", "rudder"};
+
+typedef struct {
+    double x[PLANT_N_STATES];
+    PropState prop;
+    int failed;
+} Aircraft;
+
+int model_instantiate(Instance *inst)
+{
+    inst->model = calloc(1, sizeof(Aircraft));
+    return inst->model ? 0 : 1;
+}
+
+void model_free(Instance *inst) { free(inst->model); inst->model = NULL; }
+
+void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Aircraft)); }
+
+void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (void)start_time; }
+
+/* the fault inputs; 0, or 1 with a message naming the input */
+static int read_faults(Instance *inst, Faults *f, char *err, size_t nerr)
+{
+    const double *v = inst->v;
+    int i;
+    for (i = 0; i < PLANT_N_CHANNELS; i++) {
+        f->eff[i] = v[VR_FAULT_EFFECTIVENESS[i]];
+        f->bias[i] = v[VR_FAULT_BIAS[i]];
+        f->add[i] = v[VR_FAULT_ADDITIVE[i]];
+        f->stuck[i] = v[VR_FAULT_STUCK[i]] != 0.0;
+    }
+    faults_prepare(f);
+    for (i = 0; i < PLANT_N_CHANNELS; i++) {
+        char value[40];
+        if (!(f->eff[i] >= 0.0 && f->eff[i] <= 1.0)) {
+            rt_format_double(value, sizeof value, f->eff[i]);
+            snprintf(err, nerr, "input fault.%s.effectiveness: %s is outside [0, 1]", CHANNEL_NAMES[i], value);
+            return 1;
+        }
+    }
+    for (i = 0; i < PLANT_N_CHANNELS; i++) {
+        char value[40];
+        if (!isfinite(f->bias[i])) {
+            rt_format_double(value, sizeof value, f->bias[i]);
+            snprintf(err, nerr, "input fault.%s.bias: %s is not finite", CHANNEL_NAMES[i], value);
+            return 1;
+        }
+    }
+    for (i = 0; i < PLANT_N_CHANNELS; i++) {
+        char value[40];
+        if (!isfinite(f->add[i])) {
+            rt_format_double(value, sizeof value, f->add[i]);
+            snprintf(err, nerr, "input fault.%s.additive: %s is not finite", CHANNEL_NAMES[i], value);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+void model_outputs(Instance *inst)
+{
+    Aircraft *a = (Aircraft *)inst->model;
+    double out[PLANT_N_OUTPUTS];
+    Faults f;
+    char err[300];
+    int i;
+    if (inst->mode != MODE_STEP)
+        for (i = 0; i < PLANT_N_STATES; i++) a->x[i] = inst->v[VR_X0[i]];
+    if (!(a->x[0] > 0.0)) {          /* no usable state yet (x0.V not set to a speed): NaN outputs */
+        for (i = 0; i < PLANT_N_OUTPUTS; i++) inst->v[VR_OUTPUT[i]] = NAN;
+        return;
+    }
+    if (read_faults(inst, &f, err, sizeof err)) {
+        /* an invalid fault input: the state-only outputs are still right, the fault-dependent ones NaN */
+        Faults healthy;
+        rt_log(inst, ST_ERROR, "outputs: %s", err);
+        for (i = 0; i < PLANT_N_CHANNELS; i++) {
+            healthy.eff[i] = 1.0; healthy.bias[i] = healthy.add[i] = 0.0; healthy.stuck[i] = 0;
+        }
+        faults_prepare(&healthy);
+        plant_output_values(&PLANT_DATA, &a->prop, a->x, &healthy, out);
+        for (i = 19; i < 25; i++) out[i] = NAN;
+        out[26] = out[28] = NAN;
+    } else {
+        plant_output_values(&PLANT_DATA, &a->prop, a->x, &f, out);
+    }
+    for (i = 0; i < PLANT_N_OUTPUTS; i++) inst->v[VR_OUTPUT[i]] = out[i];
+}
+
+int model_exit_initialization(Instance *inst)
+{
+    Aircraft *a = (Aircraft *)inst->model;
+    double substeps = inst->v[VR_SUBSTEPS];
+    int i;
+    if (!(substeps >= 1.0)) {
+        rt_log(inst, ST_ERROR, "substeps: must be an integer >= 1, got %.0f", substeps);
+        return ST_ERROR;
+    }
+    for (i = 0; i < PLANT_N_STATES; i++) a->x[i] = inst->v[VR_X0[i]];
+    if (!(a->x[0] > 0.0)) {
+        rt_log(inst, ST_ERROR, "x0: state[V]: airspeed must be positive, got %.17g m/s", a->x[0]);
+        return ST_ERROR;
+    }
+    for (i = 0; i < PLANT_N_SURFACES; i++) {
+        if (!(fabs(a->x[12 + i]) <= PLANT_DATA.pos_limit[i])) {
+            rt_log(inst, ST_ERROR, "x0: %s: x0 position %.17g rad is outside +-%.6g rad", CHANNEL_NAMES[1 + i],
+                   a->x[12 + i], PLANT_DATA.pos_limit[i]);
+            return ST_ERROR;
+        }
+    }
+    if (!isfinite(atm_density(a->x[9]))) {
+        rt_log(inst, ST_ERROR, "x0.h: %.17g m is outside the ISA model range -1000 to 20000 m", a->x[9]);
+        return ST_ERROR;
+    }
+    a->failed = 0;
+    return ST_OK;
+}
+
+int model_do_step(Instance *inst, double t, double h)
+{
+    Aircraft *a = (Aircraft *)inst->model;
+    double cmd[PLANT_N_COMMANDS];
+    Faults f;
+    char err[300];
+    int i;
+    if (a->failed) {
+        rt_log(inst, ST_ERROR, "the FMU failed in an earlier step; reset or re-instantiate it");
+        return ST_DISCARD;
+    }
+    if (read_faults(inst, &f, err, sizeof err)) {
+        rt_log(inst, ST_ERROR, "%s (at t = %.6g s)", err, t);
+        return ST_DISCARD;
+    }
+    for (i = 0; i < PLANT_N_COMMANDS; i++) cmd[i] = inst->v[VR_COMMAND[i]];
+    if (plant_step_rk4(&PLANT_DATA, &a->prop, a->x, cmd, &f, h, (int)inst->v[VR_SUBSTEPS], err, sizeof err)) {
+        a->failed = 1;
+        rt_log(inst, ST_ERROR, "step at t = %.6g s: %s", t, err);
+        return ST_DISCARD;
+    }
+    return ST_OK;
+}

@@ -1,0 +1,299 @@
+/* Native FDI filter bank FMU (fmus/pythonfmu/slaves/fdi_filter_bank_fmu.py): the residual generators
+ * w' = N(rho) w - G(rho) y + F(rho) u, r = M w - H y + J u of the bank file, rho from the measured
+ * signals by the model's scheduling formulas (design/fdi/model.py SchedulingFunction.values), u from a
+ * nominal actuator and engine model driven by the commands (or the measured actuator outputs), and the
+ * exact zero-order hold of w over a step by the truncated Taylor series with an a-priori bound
+ * (design/fdi/filter_bank.py zoh_flow: truncation below 1e-15 of each sub-step's increment). The same
+ * variables, value references and start values as the pythonfmu FMU. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "runtime.h"
+#include "plant.h"
+#include "model_data.h"
+
+#define NZ (FB_NW + FB_P + FB_M)
+#define ZOH_TOL 1e-15
+#define GRAVITY 9.80665
+
+typedef struct {
+    double w[FB_NW];
+    double surf[6];
+    double thrust_state;
+    double z[NZ];              /* [w; y; u] of the current point */
+    double rho[FB_NPAR];
+    int point_ok;              /* z and rho are those of the current inputs and state */
+    int failed_point;          /* the scheduling rejected the current signals */
+    char point_error[200];
+    PropState prop;
+} Bank;
+
+int model_instantiate(Instance *inst)
+{
+    inst->model = calloc(1, sizeof(Bank));
+    return inst->model ? 0 : 1;
+}
+
+void model_free(Instance *inst) { free(inst->model); inst->model = NULL; }
+void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Bank)); }
+void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (void)start_time; }
+
+static double input(const Instance *inst, int i) { return inst->v[VR_IN[i]]; }
+
+/* SchedulingFunction.values(V, alpha, theta, h); 0 ok */
+static int scheduling(double V, double alpha, double theta, double h, double rho[FB_NPAR], char *err, size_t nerr)
+{
+    double off, c[6], ca, sa, cxo, czo, cxd, czd, qbar, gamma, g = GRAVITY, k = SCHED_K, sg, dens;
+    int i, e;
+    if (!(V > 0.0 && isfinite(alpha) && isfinite(theta) && isfinite(h))) {
+        snprintf(err, nerr, "needs finite signals and V > 0, got V=%.17g, alpha=%.17g, theta=%.17g, h=%.17g",
+                 V, alpha, theta, h);
+        return 1;
+    }
+    dens = atm_density(h);
+    if (!isfinite(dens)) {
+        snprintf(err, nerr, "altitude: %.17g m is outside the ISA model range -1000 to 20000 m", h);
+        return 1;
+    }
+    i = spline_locate(SCHED_NBP, SCHED_BP, alpha, &off);
+    for (e = 0; e < 6; e++) {
+        const double *p = SCHED_PIECES[i][e];
+        c[e] = ((p[0] * off + p[1]) * off + p[2]) * off + p[3];
+    }
+    ca = cos(alpha); sa = sin(alpha);
+    cxo = c[0] * ca + c[1] * sa; czo = c[1] * ca - c[0] * sa;
+    cxd = c[3] * ca + c[4] * sa; czd = c[4] * ca - c[3] * sa;
+    qbar = 0.5 * dens * V * V;
+    gamma = theta - alpha;
+    sg = sin(gamma);
+    rho[0] = k * qbar * cxo - g * sg;
+    rho[1] = qbar * cxd;
+    rho[2] = sa / V;
+    rho[3] = k * qbar / V * czo + g * cos(gamma) / V;
+    rho[4] = qbar / V * czd;
+    rho[5] = qbar / V;
+    rho[6] = qbar * c[2];
+    rho[7] = qbar * c[5];
+    rho[8] = V * sg;
+    return 0;
+}
+
+/* rho, y and u of the current point into s->rho, s->z[FB_NW:] */
+static void compute_point(Instance *inst, Bank *s)
+{
+    int j, use_commands = inst->v[VR_USE_COMMANDS] != 0.0;
+    if (s->point_ok) return;
+    s->failed_point = scheduling(input(inst, S_INDEX[0]), input(inst, S_INDEX[1]), input(inst, S_INDEX[2]),
+                                 input(inst, S_INDEX[3]), s->rho, s->point_error, sizeof s->point_error);
+    for (j = 0; j < FB_P; j++) s->z[FB_NW + j] = input(inst, Y_INDEX[j]);
+    for (j = 0; j < FB_M; j++) {
+        double u;
+        if (CHANNEL_KIND[j] == 0) u = FICTITIOUS_VALUE;
+        else if (!use_commands) u = input(inst, U_INDEX[j]);
+        else if (CHANNEL_KIND[j] == 2) u = s->thrust_state;
+        else u = s->surf[CHANNEL_SURFACE[j]];
+        s->z[FB_NW + FB_P + j] = u;
+    }
+    for (j = 0; j < FB_NW; j++) s->z[j] = s->w[j];
+    s->point_ok = 1;
+}
+
+void model_outputs(Instance *inst)
+{
+    Bank *s = (Bank *)inst->model;
+    int k, j;
+    if (inst->mode != MODE_STEP) {             /* before initialisation: the state of w(0) = P x(0) */
+        for (j = 0; j < FB_NW; j++) {
+            double acc = 0.0;
+            for (k = 0; k < FB_NX; k++) acc += FB_PMAT[j][k] * input(inst, X_INDEX[k]);
+            s->w[j] = acc;
+        }
+        for (j = 0; j < FB_M; j++) {
+            if (CHANNEL_KIND[j] == 1) s->surf[CHANNEL_SURFACE[j]] = input(inst, U_INDEX[j]);
+            else if (CHANNEL_KIND[j] == 2) s->thrust_state = input(inst, U_INDEX[j]);
+        }
+        s->point_ok = 0;
+    }
+    s->point_ok = 0;
+    compute_point(inst, s);
+    for (k = 0; k < FB_NR; k++) {
+        double r = 0.0;
+        for (j = 0; j < NZ; j++) r += FB_MHJ[k][j] * s->z[j];
+        if (s->failed_point) r = NAN;
+        inst->v[VR_RESIDUAL[k]] = r;
+        inst->v[VR_ALARM[k]] = fabs(r) > inst->v[VR_THRESHOLD[k]] ? 1.0 : 0.0;
+    }
+    for (j = 0; j < FB_NPAR; j++) inst->v[VR_RHO[j]] = s->failed_point ? NAN : s->rho[j];
+}
+
+int model_exit_initialization(Instance *inst)
+{
+    Bank *s = (Bank *)inst->model;
+    double substeps = inst->v[VR_SUBSTEPS];
+    int k, j;
+    if (!(substeps >= 1.0)) {
+        rt_log(inst, ST_ERROR, "substeps: must be an integer >= 1, got %.0f", substeps);
+        return ST_ERROR;
+    }
+    for (k = 0; k < FB_NR; k++) {
+        double thr = inst->v[VR_THRESHOLD[k]];
+        if (!(thr > 0.0)) {
+            char value[40];
+            rt_format_double(value, sizeof value, thr);
+            rt_log(inst, ST_ERROR, "%s: must be positive, got %s", VARS[VR_THRESHOLD[k]].name, value);
+            return ST_ERROR;
+        }
+    }
+    for (j = 0; j < N_IN; j++) {
+        if (!isfinite(input(inst, j))) {
+            char value[40];
+            rt_format_double(value, sizeof value, input(inst, j));
+            rt_log(inst, ST_ERROR, "input %s: %s is not a finite number at initialisation", VARS[VR_IN[j]].name, value);
+            return ST_ERROR;
+        }
+    }
+    for (j = 0; j < FB_NW; j++) {
+        double acc = 0.0;
+        for (k = 0; k < FB_NX; k++) acc += FB_PMAT[j][k] * input(inst, X_INDEX[k]);
+        s->w[j] = acc;
+    }
+    memset(s->surf, 0, sizeof s->surf);
+    for (j = 0; j < FB_M; j++) {
+        if (CHANNEL_KIND[j] == 1) s->surf[CHANNEL_SURFACE[j]] = input(inst, U_INDEX[j]);
+        else if (CHANNEL_KIND[j] == 2) s->thrust_state = input(inst, U_INDEX[j]);
+    }
+    s->point_ok = 0;
+    return ST_OK;
+}
+
+/* bound a^K / (K+1)! / (1 - a / (K+2)) of the series tail (design/fdi/filter_bank.py) */
+static double truncation_bound(double a, int K)
+{
+    double f = 1.0;
+    int k;
+    if (a >= K + 2) return INFINITY;
+    for (k = 2; k <= K + 1; k++) f *= (double)k;
+    return pow(a, (double)K) / f / (1.0 - a / (K + 2));
+}
+
+static void zoh_step(Bank *s, double dt)
+{
+    double A[FB_NW][FB_NW], c[FB_NW], coef[FB_T], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
+    int i, j, t, substeps, terms, n, k;
+    coef[0] = 1.0;
+    for (t = 0; t < FB_NPAR; t++) coef[t + 1] = s->rho[t];
+    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho), c = dt (-G y + F u) */
+    for (i = 0; i < FB_NW; i++) {
+        double ci = 0.0;
+        for (j = 0; j < FB_NW; j++) {
+            double acc = 0.0;
+            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
+            A[i][j] = acc * dt;
+        }
+        for (j = FB_NW; j < NZ; j++) {
+            double acc = 0.0;
+            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
+            ci += acc * s->z[j];
+        }
+        c[i] = ci * dt;
+    }
+    for (j = 0; j < FB_NW; j++) {
+        double col = 0.0;
+        for (i = 0; i < FB_NW; i++) col += fabs(A[i][j]);
+        if (col > a) a = col;
+    }
+    substeps = a <= 1.0 ? 1 : (int)ceil(a);
+    for (i = 0; i < FB_NW; i++) {
+        for (j = 0; j < FB_NW; j++) A[i][j] /= substeps;
+        c[i] /= substeps;
+    }
+    terms = 1;
+    while (truncation_bound(a / substeps, terms) > ZOH_TOL) terms++;
+    for (n = 0; n < substeps; n++) {
+        for (i = 0; i < FB_NW; i++) {
+            double acc = 0.0;
+            for (j = 0; j < FB_NW; j++) acc += A[i][j] * s->w[j];
+            v[i] = acc + c[i];
+            sum[i] = v[i];
+        }
+        for (k = 2; k <= terms; k++) {
+            for (i = 0; i < FB_NW; i++) {
+                double acc = 0.0;
+                for (j = 0; j < FB_NW; j++) acc += A[i][j] * v[j];
+                nv[i] = acc / k;
+            }
+            for (i = 0; i < FB_NW; i++) {
+                v[i] = nv[i];
+                sum[i] += v[i];
+            }
+        }
+        for (i = 0; i < FB_NW; i++) s->w[i] += sum[i];
+    }
+}
+
+/* the nominal actuators and engine over dt (the slave's _step_actuators, operation for operation) */
+static int step_actuators(Instance *inst, Bank *s, double dt)
+{
+    int substeps = (int)inst->v[VR_SUBSTEPS], j, n;
+    double h = dt / substeps, h2 = 0.5 * h, h6 = h / 6.0;
+    for (j = 0; j < FB_M; j++) {
+        if (CHANNEL_KIND[j] != 1) continue;
+        {
+            int i = CHANNEL_SURFACE[j];
+            double lim = PLANT_DATA.pos_limit[i], rl = PLANT_DATA.rate_limit[i], bw = PLANT_DATA.bandwidth[i];
+            double cmd = input(inst, CMD_INDEX[j]), sp = s->surf[i], b1, b2, b3, b4;
+            cmd = cmd > lim ? lim : (cmd < -lim ? -lim : cmd);
+            for (n = 0; n < substeps; n++) {
+                b1 = bw * (cmd - sp);
+                b1 = b1 > rl ? rl : (b1 < -rl ? -rl : b1);
+                b2 = bw * (cmd - (sp + h2 * b1));
+                b2 = b2 > rl ? rl : (b2 < -rl ? -rl : b2);
+                b3 = bw * (cmd - (sp + h2 * b2));
+                b3 = b3 > rl ? rl : (b3 < -rl ? -rl : b3);
+                b4 = bw * (cmd - (sp + h * b3));
+                b4 = b4 > rl ? rl : (b4 < -rl ? -rl : b4);
+                sp = sp + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+                sp = sp > lim ? lim : (sp < -lim ? -lim : sp);
+            }
+            s->surf[i] = sp;
+        }
+    }
+    for (j = 0; j < FB_M; j++) {
+        double T_max, cmd, T, c1, c2, c3, c4;
+        if (CHANNEL_KIND[j] != 2) continue;
+        T_max = prop_max_thrust(&PLANT_DATA.prop, &s->prop, input(inst, V_INDEX), atm_density(input(inst, H_INDEX)));
+        if (!isfinite(T_max)) return 1;
+        T_max = T_max > 0.0 ? T_max : 0.0;
+        cmd = input(inst, CMD_INDEX[j]);
+        T = s->thrust_state;
+        for (n = 0; n < substeps; n++) {
+            c1 = engine_derivative(&PLANT_DATA, T, cmd, T_max);
+            c2 = engine_derivative(&PLANT_DATA, T + h2 * c1, cmd, T_max);
+            c3 = engine_derivative(&PLANT_DATA, T + h2 * c2, cmd, T_max);
+            c4 = engine_derivative(&PLANT_DATA, T + h * c3, cmd, T_max);
+            T = T + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4);
+        }
+        s->thrust_state = T;
+    }
+    return 0;
+}
+
+int model_do_step(Instance *inst, double t, double h)
+{
+    Bank *s = (Bank *)inst->model;
+    s->point_ok = 0;
+    compute_point(inst, s);
+    if (s->failed_point) {
+        rt_log(inst, ST_ERROR, "scheduling at t = %.6g s: %s", t, s->point_error);
+        return ST_DISCARD;
+    }
+    zoh_step(s, h);
+    if (inst->v[VR_USE_COMMANDS] != 0.0 && step_actuators(inst, s, h)) {
+        rt_log(inst, ST_ERROR, "nominal engine at t = %.6g s: V or h outside the propulsion model's range", t);
+        return ST_DISCARD;
+    }
+    s->point_ok = 0;
+    return ST_OK;
+}

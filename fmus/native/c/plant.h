@@ -1,0 +1,68 @@
+/* The aircraft plant of models/ in C: ISA density, propeller and motor, control-affine aerodynamics,
+ * 6-DOF rigid body, surface actuators, engine lag, actuator faults and the RK4 step.
+ *
+ * Every function repeats the floating-point operations of the Python module it is named after, in the
+ * same order (models/atmosphere.py, propulsion.py, aero.py, rigid_body.py, actuators.py, faults.py,
+ * plant.py), so that a native FMU and a pythonfmu FMU agree to rounding. The constants come from the
+ * generated model_data.h (PlantData, computed from the aircraft data by the Python model at build time).
+ */
+#ifndef NATIVE_PLANT_H
+#define NATIVE_PLANT_H
+
+#include <stddef.h>
+
+#define PLANT_N_STATES 19
+#define PLANT_N_RIGID 12
+#define PLANT_N_COMMANDS 7
+#define PLANT_N_CHANNELS 7
+#define PLANT_N_SURFACES 6
+#define PLANT_N_OUTPUTS 29
+#define AERO_ROWS 24      /* 4 powers x 6 coefficients */
+#define AERO_COLS 11      /* regressors */
+
+typedef struct {
+    double diameter, D2, D4, D5;
+    const double *ct; int nct;
+    const double *cp; int ncp;
+    const double *dct; int ndct;
+    const double *dcp; int ndcp;
+    const double *pm; int npm;
+    double j_max, cp_low, ct_jmax, throttle_min, throttle_max, cut_in, p_full, p_cut_in;
+} PropData;
+
+typedef struct {          /* the warm starts and the cache of models.propulsion.Propulsion */
+    int full_valid; double full_V, full_rho, full_n, full_T;
+    int has_n_power; double n_power;
+    int has_n_thrust; double n_thrust;
+} PropState;
+
+typedef struct {
+    int n_bp; const double *bp; const double *rows;   /* rows: (n_bp - 1) x 24 x 11 */
+    double mass, S, b, cbar;
+    double J[9], Jinv[9];
+    double pos_limit[6], rate_limit[6], bandwidth[6], smallest_limit, inv_tau;
+    PropData prop;
+} PlantData;
+
+typedef struct {
+    double eff[7], bias[7], add[7];
+    int stuck[7];
+    int is_identity;
+} Faults;
+
+double atm_density(double h);                         /* NaN outside -1000..20000 m */
+double prop_max_thrust(const PropData *d, PropState *s, double V, double rho);   /* NaN: bad flight condition */
+double prop_throttle_for_thrust_clip(const PropData *d, PropState *s, double T, double V, double rho);
+void aero_coefficients(const PlantData *d, double alpha, const double z[11], double C[6]);
+double aero_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6]);
+void rigid_body_rates(const PlantData *d, const double *x, const double u[7], double dx[12]);
+double engine_derivative(const PlantData *d, double thrust, double command, double max_thrust);
+double plant_max_thrust(const PlantData *d, PropState *s, const double x[19]);
+void faults_prepare(Faults *f);                        /* sets is_identity */
+/* 0: ok; otherwise err holds a message naming the state entry */
+int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double cmd[7], const Faults *f,
+                   double dt, int substeps, char *err, size_t nerr);
+void plant_output_values(const PlantData *d, PropState *s, const double x[19], const Faults *f, double out[29]);
+int spline_locate(int n_bp, const double *bp, double x, double *offset);
+
+#endif

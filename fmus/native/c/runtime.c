@@ -1,0 +1,183 @@
+/* Runtime of the native FMUs: instance memory, logging, the checks common to every component. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "runtime.h"
+
+static char *copy_string(const char *s)
+{
+    size_t n = s ? strlen(s) : 0;
+    char *c = (char *)malloc(n + 1);
+    if (c) {
+        if (n) memcpy(c, s, n);
+        c[n] = '\0';
+    }
+    return c;
+}
+
+void rt_log(Instance *inst, int status, const char *fmt, ...)
+{
+    char text[1024], line[1400];
+    va_list ap;
+    if (!inst || !inst->log) return;
+    if (!inst->logging_on && status < ST_WARNING) return;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    snprintf(line, sizeof line, "%s: %s", inst->name ? inst->name : "", text);
+    inst->log(inst, status, status >= ST_ERROR ? "logStatusError" : (status == ST_WARNING ? "logStatusWarning" : "logAll"), line);
+}
+
+void rt_format_double(char *buf, size_t n, double x)
+{
+    if (isnan(x)) snprintf(buf, n, "nan");
+    else if (isinf(x)) snprintf(buf, n, x > 0 ? "inf" : "-inf");
+    else snprintf(buf, n, "%.17g", x);
+}
+
+void rt_reset_values(Instance *inst)
+{
+    int i;
+    for (i = 0; i < N_VARS; i++) inst->v[i] = VARS[i].start;
+    inst->outputs_valid = 0;
+}
+
+Instance *rt_new_instance(const char *name, const char *resources, LogFunction log, void *host, int logging_on)
+{
+    Instance *inst = (Instance *)calloc(1, sizeof(Instance));
+    if (!inst) return NULL;
+    inst->name = copy_string(name);
+    inst->resources = copy_string(resources);
+    inst->v = (double *)calloc((size_t)N_VARS + 1, sizeof(double));
+    inst->log = log;
+    inst->host = host;
+    inst->logging_on = logging_on;
+    if (!inst->name || !inst->resources || !inst->v) {
+        rt_free_instance(inst);
+        return NULL;
+    }
+    rt_reset_values(inst);
+    inst->mode = MODE_INSTANTIATED;
+    if (model_instantiate(inst) != 0) {
+        rt_log(inst, ST_ERROR, "instantiate: out of memory");
+        rt_free_instance(inst);
+        return NULL;
+    }
+    return inst;
+}
+
+void rt_free_instance(Instance *inst)
+{
+    if (!inst) return;
+    if (inst->model) model_free(inst);
+    free(inst->name);
+    free(inst->resources);
+    free(inst->v);
+    free(inst);
+}
+
+int rt_check_real_inputs(Instance *inst, double t)
+{
+    int i;
+    for (i = 0; i < N_VARS; i++) {
+        if (VARS[i].causality == CA_INPUT && VARS[i].type == VT_REAL && !isfinite(inst->v[i])) {
+            char value[40];
+            rt_format_double(value, sizeof value, inst->v[i]);
+            rt_log(inst, ST_ERROR, "input %s: %s is not a finite number (at t = %.6g s)", VARS[i].name, value, t);
+            return ST_DISCARD;
+        }
+    }
+    return ST_OK;
+}
+
+int rt_check_real_parameters(Instance *inst)
+{
+    int i;
+    for (i = 0; i < N_VARS; i++) {
+        if (VARS[i].causality == CA_PARAMETER && VARS[i].type == VT_REAL && !isfinite(inst->v[i])) {
+            char value[40];
+            rt_format_double(value, sizeof value, inst->v[i]);
+            rt_log(inst, ST_ERROR, "%s: %s is not a finite number", VARS[i].name, value);
+            return ST_ERROR;
+        }
+    }
+    return ST_OK;
+}
+
+static const char *TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+
+int rt_gettable(Instance *inst, unsigned vr, int type)
+{
+    if (vr >= (unsigned)N_VARS) {
+        rt_log(inst, ST_ERROR, "value reference %u: no such variable", vr);
+        return ST_ERROR;
+    }
+    if (VARS[vr].type != type) {
+        rt_log(inst, ST_ERROR, "%s (value reference %u): is a %s, not a %s", VARS[vr].name, vr,
+               TYPE_NAMES[VARS[vr].type], TYPE_NAMES[type]);
+        return ST_ERROR;
+    }
+    return ST_OK;
+}
+
+int rt_settable(Instance *inst, unsigned vr, int type)
+{
+    int status = rt_gettable(inst, vr, type);
+    if (status != ST_OK) return status;
+    if (VARS[vr].causality == CA_OUTPUT || VARS[vr].causality == CA_LOCAL) {
+        rt_log(inst, ST_ERROR, "%s: an output cannot be set", VARS[vr].name);
+        return ST_ERROR;
+    }
+    if (VARS[vr].causality == CA_PARAMETER && inst->mode == MODE_STEP) {
+        rt_log(inst, ST_ERROR, "%s: a fixed parameter can only be set before or during initialisation",
+               VARS[vr].name);
+        return ST_ERROR;
+    }
+    return ST_OK;
+}
+
+void rt_update_outputs(Instance *inst)
+{
+    if (!inst->outputs_valid) {
+        model_outputs(inst);
+        inst->outputs_valid = 1;
+    }
+}
+
+int rt_exit_initialization(Instance *inst)
+{
+    int status = rt_check_real_parameters(inst);
+    if (status == ST_OK) status = model_exit_initialization(inst);
+    inst->outputs_valid = 0;
+    if (status == ST_OK) {
+        inst->mode = MODE_STEP;
+        inst->time = inst->start_time;
+    } else {
+        inst->mode = MODE_FAILED;
+    }
+    return status;
+}
+
+int rt_do_step(Instance *inst, double t, double h)
+{
+    int status;
+    if (inst->mode != MODE_STEP) {
+        rt_log(inst, ST_ERROR, "doStep: %s", inst->mode == MODE_FAILED ?
+               "the FMU failed earlier; reset or re-instantiate it" : "not in step mode (exit initialisation first)");
+        return ST_ERROR;
+    }
+    if (!(isfinite(h) && h > 0.0)) {
+        rt_log(inst, ST_ERROR, "doStep: communication step size %g s must be finite and positive", h);
+        return ST_ERROR;
+    }
+    status = rt_check_real_inputs(inst, t);
+    if (status != ST_OK) return status;
+    status = model_do_step(inst, t, h);
+    inst->outputs_valid = 0;
+    if (status == ST_OK) inst->time = t + h;
+    if (status >= ST_ERROR) inst->mode = MODE_FAILED;
+    return status;
+}

@@ -1,0 +1,76 @@
+/* Runtime shared by the project's native FMUs (FMI 2.0 and FMI 3.0 co-simulation).
+ *
+ * Every variable of an FMU lives in one array of doubles indexed by its value
+ * reference (Integer and Boolean values are stored as whole numbers); the
+ * generated header model_data.h describes the variables (VARS, N_VARS) and
+ * the component's constants. The FMI API files (fmi2_api.c, fmi3_api.c) call
+ * the component's functions declared below; a component file (aircraft.c,
+ * fault_injector.c, ...) implements them.
+ */
+#ifndef NATIVE_RUNTIME_H
+#define NATIVE_RUNTIME_H
+
+#include <stddef.h>
+
+enum { VT_REAL = 0, VT_INTEGER = 1, VT_BOOLEAN = 2 };
+enum { CA_PARAMETER = 0, CA_INPUT = 1, CA_OUTPUT = 2, CA_LOCAL = 3 };
+/* status codes: the same numbers in FMI 2.0 and FMI 3.0 */
+enum { ST_OK = 0, ST_WARNING = 1, ST_DISCARD = 2, ST_ERROR = 3, ST_FATAL = 4 };
+enum { MODE_INSTANTIATED = 0, MODE_INIT = 1, MODE_STEP = 2, MODE_TERMINATED = 3, MODE_FAILED = 4 };
+
+typedef struct {
+    const char *name;
+    int type;        /* VT_* */
+    int causality;   /* CA_* */
+    double start;
+} VarInfo;
+
+typedef struct Instance Instance;
+typedef void (*LogFunction)(Instance *inst, int status, const char *category, const char *message);
+
+struct Instance {
+    char *name;
+    char *resources;
+    double *v;               /* N_VARS values, by value reference */
+    int outputs_valid;       /* v[] outputs are those of the current state and inputs */
+    int mode;                /* MODE_* */
+    int logging_on;
+    double start_time;
+    double time;
+    LogFunction log;
+    void *host;              /* FMI-version specific: callbacks / environment */
+    void *model;             /* the component's own state */
+};
+
+/* runtime.c */
+void rt_log(Instance *inst, int status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+void rt_format_double(char *buf, size_t n, double x);    /* like Python's repr for nan/inf, %.17g otherwise */
+Instance *rt_new_instance(const char *name, const char *resources, LogFunction log, void *host, int logging_on);
+void rt_free_instance(Instance *inst);
+void rt_reset_values(Instance *inst);
+int rt_check_real_inputs(Instance *inst, double t);       /* ST_OK or ST_DISCARD (logged) */
+int rt_check_real_parameters(Instance *inst);            /* ST_OK or ST_ERROR (logged) */
+int rt_settable(Instance *inst, unsigned vr, int type);   /* ST_OK or ST_ERROR (logged) */
+int rt_gettable(Instance *inst, unsigned vr, int type);
+void rt_update_outputs(Instance *inst);
+int rt_exit_initialization(Instance *inst);
+int rt_do_step(Instance *inst, double t, double h);
+
+/* implemented by each component */
+int model_instantiate(Instance *inst);                    /* 0: ok */
+void model_free(Instance *inst);
+void model_reset(Instance *inst);                         /* back to the start values' state */
+void model_setup_experiment(Instance *inst, double start_time);
+int model_exit_initialization(Instance *inst);            /* ST_OK or ST_ERROR (logged, naming the parameter) */
+void model_outputs(Instance *inst);                       /* write every output into inst->v */
+int model_do_step(Instance *inst, double t, double h);    /* ST_OK, ST_DISCARD or ST_ERROR (logged) */
+
+extern const VarInfo VARS[];
+extern const int N_VARS;
+extern const char MODEL_GUID[];
+
+#endif

@@ -56,9 +56,10 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
         raise FmuBuildError("fmi-version: the pythonfmu backend builds FMI 2.0 only (use --backend native for 3)")
     if backend == "native":
         from fmus.native.build import build_native_fmu
+        from fmus.pythonfmu.describe import describe_slave
 
-        def build_fmu(spec, out, paths, ac, sub):
-            return build_native_fmu(spec, out, paths, ac, sub, fmi_version)
+        def build_fmu(spec, out, paths, ac, sub):      # the variables and numbers of the pythonfmu slave, in C
+            return build_native_fmu(spec, out, describe_slave(spec, paths, ac, sub), fmi_version)
     else:
         from fmus.pythonfmu.build import build_fmu
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)

@@ -92,3 +92,12 @@ def assert_step_fails_naming(f, t, h, text):
         f.fmu.doStep(t, h)
     errors = [m for s, m in f.messages if s == 3]
     assert errors and text in errors[-1], errors[-1:]
+
+
+@functools.lru_cache(maxsize=None)
+def built_native_fmus(fmi_version=2):
+    """Folder holding every native (C) FMU of fmus.build.FMU_SPECS for an FMI version (built once per process)."""
+    from fmus.build import build_fmus
+    out = tempfile.mkdtemp(prefix=f"test_native_fmi{fmi_version}_")
+    build_fmus(out, ARTIFACTS, log=None, backend="native", fmi_version=fmi_version)
+    return out

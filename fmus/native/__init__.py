@@ -13,9 +13,10 @@ FMU (``sources/``, and ``sources/buildDescription.xml`` for FMI 3.0).
                     file per component (``aircraft.c``, ``fault_injector.c``,
                     ``lti_controller.c``, ``gain_scheduled.c``,
                     ``filter_bank.c``)
-``description.py``  the variables of each FMU, read from its pythonfmu slave
-                    (one description: names, value references, units,
-                    causality, start values and dependencies cannot drift)
+``description.py``  the variables of each FMU, read from its pythonfmu
+                    slave's description (one description: names, value
+                    references, units, causality, start values and
+                    dependencies cannot drift)
 ``codegen.py``      ``model_data.h`` of a component: its variable table and
                     the constants of its design artifacts and aircraft data
                     as static arrays
@@ -24,7 +25,7 @@ FMU (``sources/``, and ``sources/buildDescription.xml`` for FMI 3.0).
 ``build.py``        stages the sources, compiles, packs and validates an FMU
 ==================  ==========================================================
 
-May import: ``models``, ``design``, ``fmus.components``, ``fmus.packaging``,
-``fmus.pythonfmu`` (the slaves, for their variable descriptions and the
-numbers they were built from); never ``harness``.
+May import: ``models``, ``design``, ``fmus.components``, ``fmus.packaging``;
+never ``fmus.pythonfmu`` (its sibling: :mod:`fmus.build` hands over the
+slave whose variables and numbers the C reproduces) nor ``harness``.
 """

@@ -49,14 +49,18 @@ def compiler():
     return os.environ.get("CC", "cc")
 
 
-def build_native_fmu(spec, out_dir, artifact_paths, aircraft="faser", substeps=1, fmi_version=2):
-    """Build, normalise and validate one native FMU; returns its path."""
+def build_native_fmu(spec, out_dir, described, fmi_version=2):
+    """Build, normalise and validate one native FMU; returns its path.
+
+    ``described``: (slave, FMI 2.0 description root) of the FMU's pythonfmu slave
+    (:func:`fmus.pythonfmu.describe.describe_slave`), the source of its variables and numbers.
+    """
     if spec.key not in GENERATORS:
         raise FmuBuildError(f"{spec.key}: the native backend has no C implementation of this FMU yet")
     if fmi_version not in (2, 3):
         raise FmuBuildError(f"fmi-version: must be 2 or 3, got {fmi_version!r}")
     c_file, generator = GENERATORS[spec.key]
-    desc = slave_description(spec, artifact_paths, aircraft, substeps)
+    desc = slave_description(spec, described)
     api = f"fmi{fmi_version}_api.c"
     sources = {}
     for name in COMMON_SOURCES + (c_file, api):
@@ -74,7 +78,7 @@ def build_native_fmu(spec, out_dir, artifact_paths, aircraft="faser", substeps=1
         root, guid = fmi2_description(desc, spec.model_identifier, digest.digest(), sorted(sources))
     else:
         root, guid = fmi3_description(desc, spec.model_identifier, digest.digest())
-    sources["model_data.h"] = header(desc, guid, component).encode()
+    sources["model_data.h"] = header(desc, guid, component, independent_time=fmi_version == 3).encode()
     os.makedirs(out_dir, exist_ok=True)
     folder, ext = platform_folder(fmi_version)
     with tempfile.TemporaryDirectory(prefix=f"native_{spec.key}_") as tmp:

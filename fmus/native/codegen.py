@@ -43,9 +43,14 @@ def c_array(ctype, name, values, per_line=4):
     return f"static const {ctype} {name}{dims} = {body(arr, 0)};\n"
 
 
-def header(desc, guid, component_lines):
-    """The whole model_data.h: the variable table, the guid and the component's constants."""
+def header(desc, guid, component_lines, independent_time=False):
+    """The whole model_data.h: the variable table (plus FMI 3's independent ``time`` after the slave's
+    variables when ``independent_time``), the guid and the component's constants."""
     rows = []
+    if independent_time:
+        rows_extra = [f'    {{"time", 0, {CAUSALITIES["independent"]}, 0.0}}']
+    else:
+        rows_extra = []
     for v in desc.variables:
         start = 0.0 if v.start is None else v.start
         rows.append(f'    {{"{v.name}", {TYPES[v.type]}, {CAUSALITIES[v.causality]}, {c_number(start)}}}')
@@ -53,8 +58,8 @@ def header(desc, guid, component_lines):
            "#ifndef MODEL_DATA_H", "#define MODEL_DATA_H", "#include <math.h>", '#include "runtime.h"',
            '#include "plant.h"', "",
            f'const char MODEL_GUID[] = "{guid}";',
-           f"const int N_VARS = {len(desc.variables)};",
-           "const VarInfo VARS[] = {", ",\n".join(rows), "};", ""]
+           f"const int N_VARS = {len(desc.variables) + len(rows_extra)};",
+           "const VarInfo VARS[] = {", ",\n".join(rows + rows_extra), "};", ""]
     out += component_lines
     out += ["#endif", ""]
     return "\n".join(out)
@@ -177,9 +182,33 @@ def filter_bank_lines(desc):
     return lines
 
 
+def gain_scheduled_lines(desc):
+    """GS-dsc gains of both axes: X^-1, the vertex M~ and E~, the V exponents, the region and its densities."""
+    s = desc.slave
+    lines = []
+    for axis, gs, shape in (("LON", s.lon, (4, 1)), ("LAT", s.lat, (4, 2))):
+        n, m = len(gs.states), len(gs.inputs)
+        if (n, m) != shape:
+            raise FmuBuildError(f"gain_scheduled_controller: {axis.lower()} axis of {n} states and {m} inputs; "
+                                f"the C expects {shape}")
+        lines += [_define(f"{axis}_N", n), _define(f"{axis}_M", m),
+                  c_array("double", f"{axis}_XINV", gs._Xinv), c_array("double", f"{axis}_MV", gs.M),
+                  c_array("double", f"{axis}_EV", gs.E), c_array("double", f"{axis}_KX", gs.kx),
+                  c_array("double", f"{axis}_KU", gs.ku),
+                  c_array("double", f"{axis}_RANGE", [gs.h_range[0], gs.h_range[1], gs.v_range[0], gs.v_range[1],
+                                                     gs._rho_lo, gs._rho_hi])]
+    inputs = ["V", "alpha", "q", "theta", "h", "beta", "p", "r", "phi"]
+    trim = ["V", "alpha", "theta", "elevator", "thrust"]
+    outputs = ["thrust_cmd", "elevator_cmd", "right_aileron_cmd", "left_aileron_cmd", "rudder_cmd"]
+    lines += [_ints("VR_U", [desc.vr(n) for n in inputs]), _ints("VR_TRIM", [desc.vr(f"trim.{n}") for n in trim]),
+              _ints("VR_Y", [desc.vr(n) for n in outputs]), _define("VR_CLIPPED", desc.vr("schedule_clipped"))]
+    return lines
+
+
 GENERATORS = {
     "aircraft": ("aircraft.c", aircraft_lines),
     "fault_injector": ("fault_injector.c", fault_injector_lines),
     "hinf_controller": ("lti_controller.c", lti_lines),
     "fdi_filter_bank": ("filter_bank.c", filter_bank_lines),
+    "gain_scheduled_controller": ("gain_scheduled.c", gain_scheduled_lines),
 }

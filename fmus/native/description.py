@@ -1,25 +1,19 @@
 """The variables of an FMU, read from its pythonfmu slave (the one description of each FMU's interface).
 
-:func:`slave_description` stages the slave's resources exactly as the
-pythonfmu backend does (:func:`fmus.pythonfmu.build.stage_resources`),
-instantiates the slave class in this process and returns it with its FMI 2.0
-model description (:meth:`fmus.pythonfmu.slave_base.ProjectSlave.to_xml`):
-the native FMU takes its variables (names, value references, units,
-causality, variability, start values, output dependencies and initial
-unknowns) from there, and its numbers from the objects the slave built from
-the same artifacts and aircraft data.
+The caller (:mod:`fmus.build`) instantiates the slave on its staged
+resources (:func:`fmus.pythonfmu.describe.describe_slave`) and hands over the
+slave and its FMI 2.0 model description: the native FMU takes its variables
+(names, value references, units, causality, variability, start values,
+output dependencies and initial unknowns) from the description, and its
+numbers from the objects the slave built from the same artifacts and
+aircraft data (duck-typed: this backend imports nothing of ``pythonfmu/``).
 """
-import importlib.util
-import os
-import sys
-import tempfile
 from dataclasses import dataclass
 
 from fmus.components import FmuBuildError
-from fmus.pythonfmu.build import SLAVES_DIR, stage_resources
 
 TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}
-CAUSALITIES = {"parameter": 0, "input": 1, "output": 2, "local": 3}
+CAUSALITIES = {"parameter": 0, "input": 1, "output": 2, "local": 3, "independent": 4}
 
 
 @dataclass
@@ -61,23 +55,10 @@ class SlaveDescription:
         return [v for v in self.variables if v.causality == causality]
 
 
-def slave_description(spec, artifact_paths, aircraft="faser", substeps=1):
-    """Instantiate the pythonfmu slave of ``spec`` on its staged resources; returns a SlaveDescription."""
-    with tempfile.TemporaryDirectory(prefix=f"native_{spec.key}_") as stage:
-        stage_resources(spec, stage, artifact_paths, aircraft, substeps)
-        script = os.path.join(SLAVES_DIR, spec.script)
-        module_name = os.path.splitext(spec.script)[0]
-        sys.path.insert(0, SLAVES_DIR)
-        try:
-            loader_spec = importlib.util.spec_from_file_location(module_name, script)
-            module = importlib.util.module_from_spec(loader_spec)
-            loader_spec.loader.exec_module(module)
-            slave = getattr(module, spec.model_identifier)(instance_name="native_build", resources=stage)
-            root = slave.to_xml()
-        except Exception as err:
-            raise FmuBuildError(f"{spec.key}: the slave's description failed: {type(err).__name__}: {err}") from None
-        finally:
-            sys.path.remove(SLAVES_DIR)
+def slave_description(spec, described):
+    """SlaveDescription of ``spec`` from ``described`` = (slave instance, FMI 2.0 description root),
+    what :func:`fmus.pythonfmu.describe.describe_slave` returns."""
+    slave, root = described
     return SlaveDescription(slave, root, _variables(root, spec))
 
 

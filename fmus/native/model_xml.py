@@ -69,8 +69,13 @@ def fmi3_description(desc, model_identifier, sources_digest):
                canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="false",
                canSerializeFMUState="false", providesIntermediateUpdate="false", hasEventMode="false")
     units = src.find("UnitDefinitions")
-    if units is not None:
-        root.append(copy.deepcopy(units))
+    units = copy.deepcopy(units) if units is not None else Element("UnitDefinitions")
+    if not any(u.get("name") == "s" for u in units):           # the unit of the independent variable time
+        unit = Element("Unit", name="s")
+        SubElement(unit, "BaseUnit", s="1")
+        units.append(unit)
+        units[:] = sorted(units, key=lambda u: u.get("name"))
+    root.append(units)
     variables = SubElement(root, "ModelVariables")
     by_index = {}
     for i, (sv, var) in enumerate(zip(src.find("ModelVariables"), desc.variables), start=1):
@@ -86,6 +91,8 @@ def fmi3_description(desc, model_identifier, sources_digest):
         if var.start is not None and var.causality in ("parameter", "input"):
             a["start"] = _start_text(var)
         SubElement(variables, FMI3_TYPES[var.type], a)
+    SubElement(variables, "Float64", name="time", valueReference=str(len(desc.variables)), causality="independent",
+               variability="continuous", unit="s", description="simulation time")
     structure = SubElement(root, "ModelStructure")
     src_structure = src.find("ModelStructure")
     for tag, new in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):

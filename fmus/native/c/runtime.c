@@ -127,6 +127,10 @@ int rt_settable(Instance *inst, unsigned vr, int type)
 {
     int status = rt_gettable(inst, vr, type);
     if (status != ST_OK) return status;
+    if (VARS[vr].causality == CA_INDEPENDENT) {
+        rt_log(inst, ST_ERROR, "%s: the independent variable cannot be set", VARS[vr].name);
+        return ST_ERROR;
+    }
     if (VARS[vr].causality == CA_OUTPUT || VARS[vr].causality == CA_LOCAL) {
         rt_log(inst, ST_ERROR, "%s: an output cannot be set", VARS[vr].name);
         return ST_ERROR;
@@ -141,6 +145,9 @@ int rt_settable(Instance *inst, unsigned vr, int type)
 
 void rt_update_outputs(Instance *inst)
 {
+    int i;
+    for (i = 0; i < N_VARS; i++)
+        if (VARS[i].causality == CA_INDEPENDENT) inst->v[i] = inst->time;
     if (!inst->outputs_valid) {
         model_outputs(inst);
         inst->outputs_valid = 1;

@@ -13,7 +13,7 @@
 #include <stddef.h>
 
 enum { VT_REAL = 0, VT_INTEGER = 1, VT_BOOLEAN = 2 };
-enum { CA_PARAMETER = 0, CA_INPUT = 1, CA_OUTPUT = 2, CA_LOCAL = 3 };
+enum { CA_PARAMETER = 0, CA_INPUT = 1, CA_OUTPUT = 2, CA_LOCAL = 3, CA_INDEPENDENT = 4 };   /* independent: FMI 3 time */
 /* status codes: the same numbers in FMI 2.0 and FMI 3.0 */
 enum { ST_OK = 0, ST_WARNING = 1, ST_DISCARD = 2, ST_ERROR = 3, ST_FATAL = 4 };
 enum { MODE_INSTANTIATED = 0, MODE_INIT = 1, MODE_STEP = 2, MODE_TERMINATED = 3, MODE_FAILED = 4 };

@@ -1,0 +1,254 @@
+"""The native (C) FMUs: the same closed loop as the pythonfmu FMUs over the whole scenario library, fmpy's
+validation, no Python in the binaries, the error reporting of the FMI calls, sources that compile on their
+own, a reproducible build.
+
+Truth: the pythonfmu FMUs (the Python model of models/ and design/ through pythonfmu) for the numbers,
+fmpy's validator for the descriptions, the system C compiler and ldd for the binaries.
+"""
+import csv
+import glob
+import json
+import os
+import subprocess
+import tempfile
+import zipfile
+
+import numpy as np
+import pytest
+
+from fmu_test_support import ARTIFACTS, REPO, SingleFmu, assert_step_fails_naming, built_fmus, built_native_fmus
+
+SCENARIOS = sorted(glob.glob(os.path.join(REPO, "harness", "scenarios", "*.toml")))
+FMU_NAMES = ("AircraftFmu", "FaultInjectorFmu", "HinfControllerFmu", "GainScheduledControllerFmu", "FdiFilterBankFmu")
+REL_TOL = 1e-9
+
+
+def _timeseries(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+
+
+def _run(scenario, fmu_dir, out):
+    from harness.run import run_scenario
+    return run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[os.path.basename(s)[:-5] for s in SCENARIOS])
+def test_native_loop_equals_pythonfmu_loop(scenario):
+    """Plant states within 1e-9 of their largest magnitude over the run, residuals within 1e-9 of the threshold,
+    the same detections, delays and false alarms."""
+    from models.plant import STATE_NAMES
+    with tempfile.TemporaryDirectory() as tmp:
+        s_py = _run(scenario, built_fmus(), os.path.join(tmp, "py"))
+        s_c = _run(scenario, built_native_fmus(2), os.path.join(tmp, "c"))
+        names_py, py = _timeseries(os.path.join(tmp, "py", "timeseries.csv"))
+        names_c, c = _timeseries(os.path.join(tmp, "c", "timeseries.csv"))
+    assert names_c == names_py and c.shape == py.shape
+    col = {n: i for i, n in enumerate(names_py)}
+    for name in STATE_NAMES:
+        a, b = c[:, col[name]], py[:, col[name]]
+        scale = np.abs(b).max()
+        assert np.abs(a - b).max() <= REL_TOL * scale, (name, np.abs(a - b).max(), scale)
+    thresholds = s_py["thresholds"]
+    residuals = [n for n in names_py if n.startswith("residual.")]
+    assert residuals or "fdi" not in s_py["fmus"]
+    for name in residuals:
+        err = np.abs(c[:, col[name]] - py[:, col[name]]).max()
+        assert err <= REL_TOL * thresholds[name], (name, err, thresholds[name])
+    for name in (n for n in names_py if n.startswith("alarm.")):
+        assert np.array_equal(c[:, col[name]], py[:, col[name]]), name
+    for key in ("faults", "false_alarms", "thresholds"):
+        assert s_c[key] == s_py[key], key
+
+
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_native_fmus_pass_fmpy_validation(fmi_version):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+    folder = built_native_fmus(fmi_version)
+    for name in FMU_NAMES:
+        path = os.path.join(folder, name + ".fmu")
+        assert validate_fmu(path) == [], name
+        assert read_model_description(path).fmiVersion == f"{fmi_version}.0"
+
+
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_native_variables_are_those_of_the_pythonfmu_fmus(fmi_version):
+    """Names, value references, types, units, causality, variability and start values of every variable."""
+    from fmpy import read_model_description
+    types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"} if fmi_version == 3 else {}
+    for name in FMU_NAMES:
+        md_py = read_model_description(os.path.join(built_fmus(), name + ".fmu"))
+        md_c = read_model_description(os.path.join(built_native_fmus(fmi_version), name + ".fmu"))
+        variables = md_c.modelVariables
+        if fmi_version == 3:            # plus FMI 3's independent variable, after the others
+            assert (variables[-1].name, variables[-1].causality) == ("time", "independent")
+            variables = variables[:-1]
+        assert len(variables) == len(md_py.modelVariables)
+        for a, b in zip(variables, md_py.modelVariables):
+            assert (a.name, a.valueReference, a.causality, a.variability) == \
+                (b.name, b.valueReference, b.causality, b.variability), name
+            assert a.type == types.get(b.type, b.type) and a.unit == b.unit, (name, a.name)
+            if b.causality in ("parameter", "input"):
+                assert a.start == b.start or float(a.start) == float(b.start), (name, a.name, a.start, b.start)
+        assert [(u.variable.name, [d.name for d in (u.dependencies or [])]) for u in md_c.outputs] == \
+            [(u.variable.name, [d.name for d in (u.dependencies or [])]) for u in md_py.outputs], name
+
+
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_native_fmus_hold_no_python(fmi_version):
+    """The binaries link no libpython and the archives carry sources, no Python code or resources."""
+    for name in FMU_NAMES:
+        path = os.path.join(built_native_fmus(fmi_version), name + ".fmu")
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            libs = [n for n in names if n.startswith("binaries/") and n.endswith(".so")]
+            assert len(libs) == 1 and not any(n.endswith(".py") for n in names), names
+            assert "sources/model_data.h" in names and f"sources/fmi{fmi_version}_api.c" in names
+            if fmi_version == 3:
+                assert "sources/buildDescription.xml" in names
+            with tempfile.TemporaryDirectory() as tmp:
+                lib = z.extract(libs[0], tmp)
+                deps = subprocess.run(["ldd", lib], capture_output=True, text=True).stdout
+        assert "python" not in deps.lower() and "libm" in deps, deps
+
+
+def test_sources_in_the_fmu_compile_on_their_own_with_warnings_as_errors():
+    """The sources/ of each FMU compile (FMI 2: the SourceFiles of the description; FMI 3: the
+    buildDescription.xml's source files) with -Wall -Wextra -Werror -pedantic into a library with the
+    FMI functions."""
+    import xml.etree.ElementTree as ET
+    for version in (2, 3):
+        for name in FMU_NAMES:
+            with zipfile.ZipFile(os.path.join(built_native_fmus(version), name + ".fmu")) as z, \
+                    tempfile.TemporaryDirectory() as tmp:
+                z.extractall(tmp)
+                if version == 2:
+                    md = ET.parse(os.path.join(tmp, "modelDescription.xml")).getroot()
+                    files = [f.get("name") for f in md.find("CoSimulation/SourceFiles")]
+                else:
+                    bd = ET.parse(os.path.join(tmp, "sources", "buildDescription.xml")).getroot()
+                    files = [f.get("name") for f in bd.iter("SourceFile")]
+                lib = os.path.join(tmp, "lib.so")
+                proc = subprocess.run(["cc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-shared",
+                                       "-fPIC", "-o", lib, *files, "-lm"], cwd=os.path.join(tmp, "sources"),
+                                      capture_output=True, text=True)
+                assert proc.returncode == 0, proc.stderr
+                symbols = subprocess.run(["nm", "-D", "--defined-only", lib], capture_output=True, text=True).stdout
+                assert f"fmi{version}DoStep" in symbols and f"fmi{version}GetVersion" in symbols
+
+
+def test_native_build_is_reproducible():
+    from fmus.build import build_fmus
+    from fmus.packaging import sha256_of
+    with tempfile.TemporaryDirectory() as tmp:
+        build_fmus(tmp, ARTIFACTS, only=["fault_injector", "hinf_controller"], log=None, backend="native")
+        for name in ("FaultInjectorFmu", "HinfControllerFmu"):
+            assert sha256_of(os.path.join(tmp, name + ".fmu")) == \
+                sha256_of(os.path.join(built_native_fmus(2), name + ".fmu"))
+
+
+def _native(name):
+    return SingleFmu(os.path.join(built_native_fmus(2), name + ".fmu"))
+
+
+@pytest.mark.parametrize("fmu,variable", [("AircraftFmu", "elevator_cmd"), ("AircraftFmu", "fault.thrust.bias"),
+                                          ("HinfControllerFmu", "theta"), ("FdiFilterBankFmu", "q")])
+def test_nan_input_discards_the_step_naming_it(fmu, variable):
+    from fmpy.fmi1 import FMICallException
+    f = _native(fmu)
+    try:
+        f.initialize()
+        f.fmu.doStep(0.0, 0.01)
+        f.set_named(variable, float("nan"))
+        with pytest.raises(FMICallException) as info:
+            f.fmu.doStep(0.01, 0.01)
+        assert "status 2" in str(info.value)         # fmi2Discard
+        errors = [m for s, m in f.messages if s == 3]
+        assert errors and f"input {variable}: nan is not a finite number" in errors[-1], errors
+    finally:
+        f.close()
+
+
+@pytest.mark.parametrize("fmu,parameter,value,text", [
+    ("AircraftFmu", "substeps", 0, "substeps: must be an integer >= 1"),
+    ("AircraftFmu", "x0.alpha", float("nan"), "x0.alpha: nan is not a finite number"),
+    ("AircraftFmu", "x0.V", -3.0, "x0: state[V]: airspeed must be positive"),
+    ("AircraftFmu", "x0.delta_elevator", 1.0, "x0: elevator: x0 position"),
+    ("FaultInjectorFmu", "fault2.channel", 9, "fault2.channel: 9 is not 0 (unused)"),
+    ("FdiFilterBankFmu", "threshold.thrust", -1.0, "threshold.thrust: must be positive"),
+])
+def test_bad_parameter_fails_exit_initialization_naming_it(fmu, parameter, value, text):
+    from fmpy.fmi1 import FMICallException
+    f = _native(fmu)
+    try:
+        f.fmu.setupExperiment(startTime=0.0)
+        f.fmu.enterInitializationMode()
+        f.set_named(parameter, value)
+        with pytest.raises(FMICallException):
+            f.fmu.exitInitializationMode()
+        errors = [m for s, m in f.messages if s == 3]
+        assert errors and text in errors[-1], errors
+    finally:
+        f.close()
+
+
+def test_fault_injector_slot_parameters_bad_kind_named():
+    f = _native("FaultInjectorFmu")
+    try:
+        f.fmu.setupExperiment(startTime=0.0)
+        f.fmu.enterInitializationMode()
+        f.set(**{"fault1.channel": 2, "fault1.kind": 7})
+        from fmpy.fmi1 import FMICallException
+        with pytest.raises(FMICallException):
+            f.fmu.exitInitializationMode()
+        assert "fault1.kind: 7 is not one of" in f.messages[-1][1]
+    finally:
+        f.close()
+
+
+def test_invalid_effectiveness_refuses_the_step_naming_the_input():
+    f = _native("AircraftFmu")
+    try:
+        f.initialize()
+        f.set_named("fault.elevator.effectiveness", 1.5)
+        assert_step_fails_naming(f, 0.0, 0.01, "input fault.elevator.effectiveness: 1.5 is outside [0, 1]")
+    finally:
+        f.close()
+
+
+def test_fmi3_aircraft_simulated_by_fmpy_equals_the_python_plant():
+    """fmpy's own FMI 3.0 co-simulation of the native aircraft (elevator step from trim, 2 s at 100 Hz)
+    against models.plant.AircraftPlant.step_rk4 from the FMU's start state."""
+    from fmpy import read_model_description, simulate_fmu
+    from models.aircraft_data import load_aircraft
+    from models.plant import STATE_NAMES, AircraftPlant
+    path = os.path.join(built_native_fmus(3), "AircraftFmu.fmu")
+    md = read_model_description(path)
+    start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter" and v.type == "Float64"}
+    res = simulate_fmu(path, stop_time=2.0, output_interval=0.01, fmi_type="CoSimulation",
+                       start_values={"elevator_cmd": -0.05}, output=list(STATE_NAMES))
+    plant = AircraftPlant(load_aircraft("faser"))
+    x = np.array([start[f"x0.{n}"] for n in STATE_NAMES])
+    u = plant.hold_commands(x)
+    u[1] = -0.05
+    for k in range(1, len(res)):
+        x = plant.step_rk4(x, u, None, 0.01, 1)
+        row = np.array([res[n][k] for n in STATE_NAMES])
+        assert np.allclose(row, x, rtol=1e-12, atol=1e-12), (k, np.abs(row - x).max())
+    assert abs(res["time"][-1] - 2.0) < 1e-12 and len(res) == 201
+
+
+def test_fmi3_fault_injector_simulated_by_fmpy_switches_on_the_communication_points():
+    from fmpy import simulate_fmu
+    path = os.path.join(built_native_fmus(3), "FaultInjectorFmu.fmu")
+    res = simulate_fmu(path, stop_time=1.0, output_interval=0.01, fmi_type="CoSimulation",
+                       start_values={"fault1.channel": 2, "fault1.kind": 1, "fault1.start": 0.3, "fault1.stop": 0.6,
+                                     "fault1.magnitude": 0.25},
+                       output=["elevator.effectiveness", "elevator.active", "thrust.effectiveness"])
+    t = res["time"]
+    expected = np.where((t >= 0.3 - 1e-12) & (t < 0.6 - 1e-12), 0.75, 1.0)
+    assert np.array_equal(res["elevator.effectiveness"], expected)
+    assert np.array_equal(res["elevator.active"], expected < 1.0)
+    assert np.all(res["thrust.effectiveness"] == 1.0)

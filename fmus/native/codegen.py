@@ -140,8 +140,9 @@ def lti_lines(desc):
             c_array("double", "LTI_A", c.A if n else np.zeros((1, 1))),
             c_array("double", "LTI_B", c.B if n else np.zeros((1, m))),
             c_array("double", "LTI_CD", np.hstack([c.C, c.D])),
-            c_array("double", "LTI_U0", c.input_offsets), c_array("double", "LTI_Y0", c.output_offsets),
-            _ints("VR_IN", [desc.vr(nm) for nm in c.inputs]), _ints("VR_OUT", [desc.vr(nm) for nm in c.outputs])]
+            _ints("VR_IN", [desc.vr(nm) for nm in c.inputs]), _ints("VR_OUT", [desc.vr(nm) for nm in c.outputs]),
+            _ints("VR_TRIM_IN", [desc.vr(f"trim.{nm}") for nm in c.inputs]),
+            _ints("VR_TRIM_OUT", [desc.vr(f"trim.{nm}") for nm in c.outputs])]
 
 
 def filter_bank_lines(desc):

@@ -25,6 +25,8 @@ typedef struct {
     int has_last_step;
 } Injector;
 
+static int build_schedule(Instance *inst, Injector *s, int report);
+
 int model_instantiate(Instance *inst)
 {
     inst->model = calloc(1, sizeof(Injector));
@@ -47,6 +49,10 @@ void model_outputs(Instance *inst)
     double eff[N_CH], bias[N_CH], add[N_CH];
     int stuck[N_CH], active[N_CH], i, k;
     double t = s->time;
+    if (inst->mode != MODE_STEP) {      /* slots set (initialisation mode): outputs of the slots as they are */
+        Injector trial = *s;
+        if (build_schedule(inst, &trial, 0) == ST_OK) *s = trial;
+    }
     for (i = 0; i < N_CH; i++) {
         eff[i] = 1.0; bias[i] = add[i] = 0.0; stuck[i] = active[i] = 0;
     }
@@ -69,9 +75,9 @@ void model_outputs(Instance *inst)
     }
 }
 
-int model_exit_initialization(Instance *inst)
+/* the slots in use into s->faults; ST_ERROR (logged when ``report``) naming the first bad slot parameter */
+static int build_schedule(Instance *inst, Injector *s, int report)
 {
-    Injector *s = (Injector *)inst->model;
     int k;
     s->n_faults = 0;
     for (k = 0; k < N_SLOTS; k++) {
@@ -85,35 +91,40 @@ int model_exit_initialization(Instance *inst)
         f.magnitude = inst->v[VR_SLOT[k][4]];
         if (f.channel == 0) continue;
         if (!(1 <= f.channel && f.channel <= N_CH)) {
-            rt_log(inst, ST_ERROR, "fault%d.channel: %d is not 0 (unused) or one of %s", k + 1, f.channel, CHANNEL_CODES);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.channel: %d is not 0 (unused) or one of %s", k + 1, f.channel, CHANNEL_CODES);
             return ST_ERROR;
         }
         if (!(1 <= f.kind && f.kind <= 4)) {
-            rt_log(inst, ST_ERROR, "fault%d.kind: %d is not one of %s", k + 1, f.kind, KIND_CODES);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.kind: %d is not one of %s", k + 1, f.kind, KIND_CODES);
             return ST_ERROR;
         }
         where = KIND_NAMES[f.kind - 1];
         if (!isfinite(f.start)) {
             rt_format_double(value, sizeof value, f.start);
-            rt_log(inst, ST_ERROR, "fault%d.start: %s s is not finite (%s.%s)", k + 1, value, CHANNEL_NAMES[f.channel - 1], where);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.start: %s s is not finite (%s.%s)", k + 1, value, CHANNEL_NAMES[f.channel - 1], where);
             return ST_ERROR;
         }
         if (!(f.stop > f.start)) {
-            rt_log(inst, ST_ERROR, "fault%d.stop: %.17g s must be after start %.17g s", k + 1, f.stop, f.start);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.stop: %.17g s must be after start %.17g s", k + 1, f.stop, f.start);
             return ST_ERROR;
         }
         if (f.kind != 2 && !isfinite(f.magnitude)) {
             rt_format_double(value, sizeof value, f.magnitude);
-            rt_log(inst, ST_ERROR, "fault%d.magnitude: must be a finite number, got %s", k + 1, value);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.magnitude: must be a finite number, got %s", k + 1, value);
             return ST_ERROR;
         }
         if (f.kind == 1 && !(0.0 <= f.magnitude && f.magnitude <= 1.0)) {
-            rt_log(inst, ST_ERROR, "fault%d.magnitude: loss of effectiveness %.17g is outside [0, 1]", k + 1, f.magnitude);
+            if (report) rt_log(inst, ST_ERROR, "fault%d.magnitude: loss of effectiveness %.17g is outside [0, 1]", k + 1, f.magnitude);
             return ST_ERROR;
         }
         s->faults[s->n_faults++] = f;
     }
     return ST_OK;
+}
+
+int model_exit_initialization(Instance *inst)
+{
+    return build_schedule(inst, (Injector *)inst->model, 1);
 }
 
 int model_do_step(Instance *inst, double t, double h)

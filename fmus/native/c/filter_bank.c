@@ -104,7 +104,7 @@ void model_outputs(Instance *inst)
 {
     Bank *s = (Bank *)inst->model;
     int k, j;
-    if (inst->mode != MODE_STEP) {             /* before initialisation: the state of w(0) = P x(0) */
+    if (inst->mode == MODE_INIT) {             /* initialisation mode: the state follows the inputs set so far */
         for (j = 0; j < FB_NW; j++) {
             double acc = 0.0;
             for (k = 0; k < FB_NX; k++) acc += FB_PMAT[j][k] * input(inst, X_INDEX[k]);

@@ -1,5 +1,5 @@
-/* Native LTI controller FMU (fmus/pythonfmu/lti_slave.py, lti.py): x' = A x + B (u - u0),
- * y = C x + D (u - u0) + y0, the state advanced by the exact zero-order hold [Ad Bd] = expm([A B; 0 0] h)
+/* Native LTI controller FMU (fmus/pythonfmu/lti_slave.py, lti.py): x' = A x + B (u - trim.u),
+ * y = C x + D (u - trim.u) + trim.y (the operating point as the trim.* parameters), the state advanced by the exact zero-order hold [Ad Bd] = expm([A B; 0 0] h)
  * (computed once per step size). The same variables, value references and start values. */
 #include <math.h>
 #include <stdlib.h>
@@ -32,7 +32,7 @@ static void stacked(const Instance *inst, const Lti *s, double z[NZ])
 {
     int j;
     for (j = 0; j < LTI_N; j++) z[j] = s->x[j];
-    for (j = 0; j < LTI_M; j++) z[LTI_N + j] = inst->v[VR_IN[j]] - LTI_U0[j];
+    for (j = 0; j < LTI_M; j++) z[LTI_N + j] = inst->v[VR_IN[j]] - inst->v[VR_TRIM_IN[j]];
 }
 
 void model_outputs(Instance *inst)
@@ -44,7 +44,7 @@ void model_outputs(Instance *inst)
     for (i = 0; i < LTI_P; i++) {
         double acc = 0.0;
         for (j = 0; j < NZ; j++) acc += LTI_CD[i][j] * z[j];
-        inst->v[VR_OUT[i]] = acc + LTI_Y0[i];
+        inst->v[VR_OUT[i]] = acc + inst->v[VR_TRIM_OUT[i]];
     }
 }
 

@@ -7,6 +7,7 @@ run        co-simulate one scenario through the FMUs; writes DIR/timeseries.csv,
 check      read a scenario and check its wiring without running it
 hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
            fmi-sim) and compare them with the harness
+ssp        write the scenario's closed loop as an SSP archive (SystemStructure.ssd and the FMUs)
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
@@ -79,6 +80,14 @@ def host_stop_time(text):
     return value
 
 
+def cmd_ssp(args):
+    from harness.scenario import load_scenario
+    from harness.ssp import write_ssp
+    path = write_ssp(load_scenario(args.scenario), args.fmus, args.output)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
@@ -104,6 +113,11 @@ def build_parser():
     p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")
     p.add_argument("--fmucontainer", default=None, help="fmu-manipulation-toolbox fmucontainer (default: on PATH)")
     p.set_defaults(func=cmd_hosts)
+    p = sub.add_parser("ssp", help="write the closed loop as an SSP archive")
+    p.add_argument("scenario")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
+    p.set_defaults(func=cmd_ssp)
     return parser
 
 

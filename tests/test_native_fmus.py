@@ -6,6 +6,7 @@ Truth: the pythonfmu FMUs (the Python model of models/ and design/ through pytho
 fmpy's validator for the descriptions, the system C compiler and ldd for the binaries.
 """
 import csv
+import shutil
 import glob
 import json
 import os
@@ -252,3 +253,175 @@ def test_fmi3_fault_injector_simulated_by_fmpy_switches_on_the_communication_poi
     assert np.array_equal(res["elevator.effectiveness"], expected)
     assert np.array_equal(res["elevator.active"], expected < 1.0)
     assert np.all(res["thrust.effectiveness"] == 1.0)
+
+
+@pytest.mark.parametrize("name", ["AircraftFmu", "FdiFilterBankFmu"])
+def test_native_c_clean_under_address_and_undefined_behaviour_sanitizers(name):
+    """The FMU's own sources, compiled with -fsanitize=address,undefined (no recovery) and driven through its
+    FMI 2.0 functions by tests/native/sanitizer_driver.c: a 60 s run at 100 Hz (inputs moving about their
+    start values, a loss of effectiveness on the aircraft from 20 to 40 s), one NaN step (Discard) and 100
+    instantiate / initialise / step / free cycles."""
+    import xml.etree.ElementTree as ET
+    driver = os.path.join(REPO, "tests", "native", "sanitizer_driver.c")
+    with zipfile.ZipFile(os.path.join(built_native_fmus(2), name + ".fmu")) as z, tempfile.TemporaryDirectory() as tmp:
+        z.extractall(tmp)
+        src = os.path.join(tmp, "sources")
+        md = ET.parse(os.path.join(tmp, "modelDescription.xml")).getroot()
+        files = [f.get("name") for f in md.find("CoSimulation/SourceFiles")]
+        exe = os.path.join(tmp, "driver")
+        proc = subprocess.run(["cc", "-std=c99", "-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                               "-Wall", "-Wextra", "-Werror", "-I", ".", "-o", exe, driver, *files, "-lm"],
+                              cwd=src, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
+        run = subprocess.run([exe, "6000", "100"], capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 0 and run.stdout.startswith("ok: 6000 steps, 100 cycles"), run.stderr[-2000:]
+    assert "runtime error" not in run.stderr and "Sanitizer" not in run.stderr, run.stderr[-2000:]
+
+
+SSP_CASE = """
+name = "ssp_case"
+description = "Elevator loss of effectiveness 5-12 s, references at trim (the SSP archive carries no signal sources)."
+aircraft = "faser"
+stop_time = 15.0
+step_size = 0.01
+controller = "hinf"
+[trim]
+speed = 25.0
+altitude = 100.0
+[[fault]]
+channel = "elevator"
+kind = "loss_of_effectiveness"
+start = 5.0
+stop = 12.0
+magnitude = 0.5
+"""
+
+
+def test_closed_loop_ssp_archive_read_by_fmpy_runs_as_the_harness_and_what_fmpy_simulate_ssp_lacks(tmp_path):
+    """The archive validates against the SSP schema (fmpy's read_ssd), reads back to the harness's own wiring
+    (FMUs, connections, sources, every parameter and constant value), and co-simulated from what fmpy read it
+    gives the harness run to the bit. fmpy's simulate_ssp cannot run it: it applies no ParameterBindings,
+    starts every connector at 0.0 and sets inputs only before each doStep (the filter bank sees V = 0 at
+    t = 0 and discards the step)."""
+    import tomllib
+    from fmpy.fmi1 import FMICallException
+    from fmpy.ssp.simulation import simulate_ssp
+    from harness.run import run_scenario
+    from harness.scenario import parse_scenario
+    from harness.ssp import run_ssp, scenario_wiring, wiring_from_ssp, write_ssp
+    sc = parse_scenario(tomllib.loads(SSP_CASE))
+    fmu_dir = built_native_fmus(2)
+    path = write_ssp(sc, fmu_dir, str(tmp_path / "closed_loop.ssp"))
+    with zipfile.ZipFile(path) as z:
+        assert "SystemStructure.ssd" in z.namelist()
+        assert sorted(n for n in z.namelist() if n.startswith("resources/")) == sorted(
+            f"resources/{n}.fmu" for n in ("AircraftFmu", "FaultInjectorFmu", "HinfControllerFmu", "FdiFilterBankFmu"))
+    wiring, _ = scenario_wiring(sc, fmu_dir)
+    back, _ = wiring_from_ssp(path, str(tmp_path / "unzipped"))
+    assert set(back.fmus) == set(wiring.fmus)
+    assert set(back.connections) == set(wiring.connections) and back.sources == wiring.sources
+    assert back.parameters == wiring.parameters and back.constants == wiring.constants
+    result = run_ssp(path, sc.step_size, sc.stop_time, str(tmp_path / "run"))
+    assert result.failure is None
+    run_scenario(sc, str(tmp_path / "harness"), fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
+    names, data = _timeseries(str(tmp_path / "harness" / "timeseries.csv"))
+    col = {n: i for i, n in enumerate(result.columns)}
+    for name in ("V", "alpha", "q", "theta", "h", "thrust", "delta_elevator"):
+        assert np.array_equal(result.data[:, col[f"aircraft.{name}"]], data[:, names.index(name)]), name
+    for name in ("residual.elevator", "residual.thrust"):
+        assert np.array_equal(result.data[:, col[f"fdi.{name}"]], data[:, names.index(name)]), name
+    with pytest.raises(FMICallException, match="fmi2DoStep failed with status 2"):
+        simulate_ssp(path, stop_time=1.0, step_size=sc.step_size)
+
+
+# ---------------------------------------------------------------------- other hosts, no Python in the process
+HOST_STOP = 12.0      # covers the onset of the comparison case's elevator fault (10 s)
+CLEAN_ENV = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")}   # no LD_PRELOAD, no PYTHONPATH
+
+
+@pytest.fixture(scope="module")
+def native_case(tmp_path_factory):
+    from harness.closed_loop import fault_slot_parameters
+    from harness.other_hosts import build_fmpy_container, comparison_scenario
+    from harness.report import read_timeseries
+    from harness.run import run_scenario
+    from harness.scenario import parse_scenario
+    fmu_dir = built_native_fmus(2)
+    out = tmp_path_factory.mktemp("native_hosts")
+    sc = parse_scenario(comparison_scenario(HOST_STOP))
+    run_scenario(sc, str(out / "harness"), fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
+    columns, data = read_timeseries(os.path.join(out, "harness", "timeseries.csv"))
+    container = build_fmpy_container(fmu_dir, str(out / "NativeContainer.fmu"),
+                                     fault_parameters=fault_slot_parameters(sc.faults))
+    return sc, columns, data, container
+
+
+def _agree(diff, columns, data):
+    """Every container signal within 1e-12 of the largest magnitude of the harness's (rounding: the container
+    starts the controller at its start-value operating point, the harness sets it from the scenario's trim)."""
+    scale = {"elevator.active": "fault.elevator", "thrust.active": "fault.thrust"}
+    for key, d in diff.items():
+        name = key.split(".", 1)[1]
+        ref = np.abs(data[:, columns.index(scale.get(name, name))]).max()
+        assert d <= 1e-12 * max(ref, 1.0), (key, d, ref)
+
+
+def test_fmpy_container_of_native_fmus_equals_the_harness(native_case):
+    from harness.other_hosts import _compare, run_container_isolated
+    _, columns, data, container = native_case
+    names, values = run_container_isolated(container, HOST_STOP)
+    _agree(_compare(columns, data, names, values), columns, data)
+    assert values[:, names.index("faults.elevator.active")].any()
+
+
+def _fmi_sim():
+    return os.environ.get("FMI_SIM") or shutil.which("fmi-sim")
+
+
+@pytest.mark.skipif(not _fmi_sim(), reason="fmi-sim not installed (scripts/install_fmi_sim.sh)")
+def test_fmi_sim_runs_the_native_container_without_python_20_of_20(native_case, tmp_path):
+    """The Rust simulator runs fmpy's container (C) of the native FMUs with a bare environment: no libpython,
+    no PYTHONPATH; 20 runs, every one exits 0 with the harness's numbers."""
+    from harness.other_hosts import _compare, _read_fmi_sim_csv
+    _, columns, data, container = native_case
+    for k in range(20):
+        out = str(tmp_path / f"run{k}.csv")
+        proc = subprocess.run([_fmi_sim(), "--model", container, "-o", out, "co-simulation", "-f", str(HOST_STOP),
+                               "--step", "0.01", "--output-interval", "0.01"], capture_output=True, text=True,
+                              env=CLEAN_ENV, timeout=120)
+        assert proc.returncode == 0, (k, proc.returncode, proc.stderr[-500:])
+        names, values = _read_fmi_sim_csv(out)
+        _agree(_compare(columns, data, names, values), columns, data)
+
+
+def _fmusim():
+    return os.environ.get("FMUSIM") or shutil.which("fmusim")
+
+
+@pytest.mark.skipif(not _fmusim(), reason="fmusim (Reference-FMUs) not built: see ../shared/tools/fmusim")
+@pytest.mark.parametrize("fmi_version", (2, 3))
+def test_fmusim_runs_every_native_fmu_without_python_20_of_20(fmi_version, tmp_path):
+    """The FMI reference host checks each description and simulates each FMU alone (10 s at 100 Hz) with a
+    bare environment, 20 times each; the aircraft's trajectory equals the Python plant's."""
+    from models.aircraft_data import load_aircraft
+    from models.plant import AircraftPlant
+    for name in FMU_NAMES:
+        path = os.path.join(built_native_fmus(fmi_version), name + ".fmu")
+        for k in range(20):
+            out = str(tmp_path / f"{name}_{k}.csv")
+            proc = subprocess.run([_fmusim(), "--interface-type", "cs", "--stop-time", "10", "--output-interval", "0.01",
+                                   "--output-file", out, path], capture_output=True, text=True, env=CLEAN_ENV,
+                                  timeout=120)
+            assert proc.returncode == 0, (name, k, proc.returncode, proc.stdout[-300:], proc.stderr[-300:])
+    with open(str(tmp_path / "AircraftFmu_0.csv")) as fh:
+        rows = list(csv.reader(fh))
+    head = [h.strip('"') for h in rows[0]]
+    V = np.array([float(r[head.index("V")]) for r in rows[1:]])
+    plant = AircraftPlant(load_aircraft("faser"))
+    from fmus.components import aircraft_config
+    x = np.array(aircraft_config("faser")["initial_state"])
+    u = plant.hold_commands(x)
+    for k in range(1, len(V)):
+        x = plant.step_rk4(x, u, None, 0.01, 1)
+    assert abs(V[-1] - x[0]) <= 1e-12 * abs(x[0]), (V[-1], x[0])

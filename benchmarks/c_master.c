@@ -1,0 +1,244 @@
+/* A small FMI 2.0 co-simulation master in C for the benchmark (benchmarks/native_cosim.py writes its plan).
+ *
+ *     c_master PLAN FINAL.csv
+ *
+ * The plan (text, written from the harness's own wiring and plan): the FMUs (instance name, extracted
+ * folder, model identifier, guid), the parameters and constants, the inputs the master's sources drive with
+ * one row of source values per communication point, the connections (output -> input, by value reference
+ * and type), the evaluation order. The algorithm is harness/master.py's: set-up and initialisation mode
+ * with every connected input set in dependency order, then at each point t_k the sources are set, each
+ * instance in order gets its inputs and its outputs are read, and every FMU steps t_k -> t_k + h (Jacobi).
+ * Prints the wall and processor time of the stepping loop and the real-time factor; writes every
+ * instance output read at the last point to FINAL.csv (instance.vr,value) for comparison with the harness.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2Functions.h"
+
+#define MAXI 8
+typedef struct {
+    char name[64], dir[1024], id[128], guid[128];
+    void *lib;
+    fmi2Component c;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter_init;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2TerminateTYPE *terminate;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetIntegerTYPE *set_integer;
+    fmi2SetBooleanTYPE *set_boolean;
+    fmi2GetBooleanTYPE *get_boolean;
+    fmi2DoStepTYPE *do_step;
+} Fmu;
+
+typedef struct { int src, type, src_vr, dst, dst_vr; } Conn;     /* type 0 Real, 2 Boolean */
+typedef struct { int inst, type, vr; double value; } Param;     /* type 0 Real, 1 Integer, 2 Boolean */
+typedef struct { int inst, vr; } Source;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...)
+{
+    va_list ap;
+    (void)env; (void)category;
+    if (status == fmi2OK) return;
+    fprintf(stderr, "[%s] %d: ", name, status);
+    va_start(ap, message);
+    vfprintf(stderr, message, ap);
+    va_end(ap);
+    fprintf(stderr, "\n");
+}
+
+static void *sym(Fmu *f, const char *name)
+{
+    void *p = dlsym(f->lib, name);
+    if (!p) {
+        fprintf(stderr, "c_master: %s: no symbol %s\n", f->id, name);
+        exit(2);
+    }
+    return p;
+}
+
+static double now(clockid_t clock)
+{
+    struct timespec ts;
+    clock_gettime(clock, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+#define CHECK(call, what) do { if ((call) > fmi2Warning) { fprintf(stderr, "c_master: %s failed\n", what); exit(1); } } while (0)
+
+static Fmu fmus[MAXI];
+static int n_fmus, order[MAXI];
+
+/* inputs of instance i from the outputs read so far, then its outputs read into out[] */
+static void propagate(int i, const Conn *conns, int n_conns, double *values)
+{
+    int k;
+    for (k = 0; k < n_conns; k++) {
+        const Conn *c = &conns[k];
+        if (c->dst != i) continue;
+        if (c->type == 0) {
+            fmi2Real v = values[c->src * 4096 + c->src_vr];
+            CHECK(fmus[i].set_real(fmus[i].c, (const fmi2ValueReference *)&c->dst_vr, 1, &v), "fmi2SetReal");
+        } else {
+            fmi2Boolean b = values[c->src * 4096 + c->src_vr] != 0.0;
+            CHECK(fmus[i].set_boolean(fmus[i].c, (const fmi2ValueReference *)&c->dst_vr, 1, &b), "fmi2SetBoolean");
+        }
+    }
+    for (k = 0; k < n_conns; k++) {
+        const Conn *c = &conns[k];
+        if (c->src != i) continue;
+        if (c->type == 0) {
+            fmi2Real v;
+            CHECK(fmus[i].get_real(fmus[i].c, (const fmi2ValueReference *)&c->src_vr, 1, &v), "fmi2GetReal");
+            values[i * 4096 + c->src_vr] = v;
+        } else {
+            fmi2Boolean b;
+            CHECK(fmus[i].get_boolean(fmus[i].c, (const fmi2ValueReference *)&c->src_vr, 1, &b), "fmi2GetBoolean");
+            values[i * 4096 + c->src_vr] = b ? 1.0 : 0.0;
+        }
+    }
+}
+
+int main(int argc, char **argv)
+{
+    FILE *in, *out;
+    int n_params, n_sources, n_conns, n_steps, n_logs, i, k, j;
+    double h, *table, *values, t0, c0, wall, cpu;
+    Param *params;
+    Source *sources;
+    Conn *conns;
+    int (*logs)[2];
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    if (argc != 3) {
+        fprintf(stderr, "usage: c_master PLAN FINAL.csv\n");
+        return 2;
+    }
+    in = fopen(argv[1], "r");
+    if (!in || fscanf(in, "%d", &n_fmus) != 1 || n_fmus > MAXI) {
+        fprintf(stderr, "c_master: %s: not a plan\n", argv[1]);
+        return 2;
+    }
+    for (i = 0; i < n_fmus; i++) {
+        char path[1400], uri[1100];
+        Fmu *f = &fmus[i];
+        if (fscanf(in, "%63s %1023s %127s %127s", f->name, f->dir, f->id, f->guid) != 4) return 2;
+        snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", f->dir, f->id);
+        f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+        if (!f->lib) {
+            fprintf(stderr, "c_master: %s\n", dlerror());
+            return 2;
+        }
+        f->instantiate = (fmi2InstantiateTYPE *)sym(f, "fmi2Instantiate");
+        f->free_instance = (fmi2FreeInstanceTYPE *)sym(f, "fmi2FreeInstance");
+        f->setup = (fmi2SetupExperimentTYPE *)sym(f, "fmi2SetupExperiment");
+        f->enter_init = (fmi2EnterInitializationModeTYPE *)sym(f, "fmi2EnterInitializationMode");
+        f->exit_init = (fmi2ExitInitializationModeTYPE *)sym(f, "fmi2ExitInitializationMode");
+        f->terminate = (fmi2TerminateTYPE *)sym(f, "fmi2Terminate");
+        f->set_real = (fmi2SetRealTYPE *)sym(f, "fmi2SetReal");
+        f->get_real = (fmi2GetRealTYPE *)sym(f, "fmi2GetReal");
+        f->set_integer = (fmi2SetIntegerTYPE *)sym(f, "fmi2SetInteger");
+        f->set_boolean = (fmi2SetBooleanTYPE *)sym(f, "fmi2SetBoolean");
+        f->get_boolean = (fmi2GetBooleanTYPE *)sym(f, "fmi2GetBoolean");
+        f->do_step = (fmi2DoStepTYPE *)sym(f, "fmi2DoStep");
+        snprintf(uri, sizeof uri, "file://%s/resources", f->dir);
+        f->c = f->instantiate(f->name, fmi2CoSimulation, f->guid, uri, &cb, fmi2False, fmi2False);
+        if (!f->c) {
+            fprintf(stderr, "c_master: %s: fmi2Instantiate failed\n", f->name);
+            return 1;
+        }
+    }
+    if (fscanf(in, "%d", &n_params) != 1) return 2;
+    params = calloc((size_t)n_params + 1, sizeof(Param));
+    for (k = 0; k < n_params; k++)
+        if (fscanf(in, "%d %d %d %lf", &params[k].inst, &params[k].type, &params[k].vr, &params[k].value) != 4) return 2;
+    if (fscanf(in, "%d", &n_conns) != 1) return 2;
+    conns = calloc((size_t)n_conns + 1, sizeof(Conn));
+    for (k = 0; k < n_conns; k++)
+        if (fscanf(in, "%d %d %d %d %d", &conns[k].src, &conns[k].type, &conns[k].src_vr, &conns[k].dst,
+                   &conns[k].dst_vr) != 5) return 2;
+    for (i = 0; i < n_fmus; i++)
+        if (fscanf(in, "%d", &order[i]) != 1) return 2;
+    if (fscanf(in, "%d %d %lf", &n_sources, &n_steps, &h) != 3) return 2;
+    sources = calloc((size_t)n_sources + 1, sizeof(Source));
+    for (k = 0; k < n_sources; k++)
+        if (fscanf(in, "%d %d", &sources[k].inst, &sources[k].vr) != 2) return 2;
+    table = calloc((size_t)(n_steps + 1) * (size_t)(n_sources + 1), sizeof(double));
+    for (k = 0; k <= n_steps; k++)
+        for (j = 0; j < n_sources; j++)
+            if (fscanf(in, "%lf", &table[k * n_sources + j]) != 1) return 2;
+    if (fscanf(in, "%d", &n_logs) != 1) return 2;
+    logs = calloc((size_t)n_logs + 1, sizeof *logs);
+    for (k = 0; k < n_logs; k++)
+        if (fscanf(in, "%d %d", &logs[k][0], &logs[k][1]) != 2) return 2;
+    fclose(in);
+    values = calloc((size_t)MAXI * 4096, sizeof(double));
+
+    for (k = 0; k < n_params; k++) {
+        Fmu *f = &fmus[params[k].inst];
+        fmi2ValueReference vr = (fmi2ValueReference)params[k].vr;
+        if (params[k].type == 0) {
+            fmi2Real v = params[k].value;
+            CHECK(f->set_real(f->c, &vr, 1, &v), "fmi2SetReal (parameter)");
+        } else if (params[k].type == 1) {
+            fmi2Integer v = (fmi2Integer)params[k].value;
+            CHECK(f->set_integer(f->c, &vr, 1, &v), "fmi2SetInteger (parameter)");
+        } else {
+            fmi2Boolean v = params[k].value != 0.0;
+            CHECK(f->set_boolean(f->c, &vr, 1, &v), "fmi2SetBoolean (parameter)");
+        }
+    }
+    for (i = 0; i < n_fmus; i++) CHECK(fmus[i].setup(fmus[i].c, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+    for (i = 0; i < n_fmus; i++) CHECK(fmus[i].enter_init(fmus[i].c), "fmi2EnterInitializationMode");
+    for (j = 0; j < n_sources; j++) {
+        fmi2ValueReference vr = (fmi2ValueReference)sources[j].vr;
+        CHECK(fmus[sources[j].inst].set_real(fmus[sources[j].inst].c, &vr, 1, &table[j]), "fmi2SetReal (source)");
+    }
+    for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
+    for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
+    for (i = 0; i < n_fmus; i++) CHECK(fmus[order[i]].exit_init(fmus[order[i]].c), "fmi2ExitInitializationMode");
+
+    t0 = now(CLOCK_MONOTONIC);
+    c0 = now(CLOCK_PROCESS_CPUTIME_ID);
+    for (k = 0; k <= n_steps; k++) {
+        double t = h * (double)k;
+        for (j = 0; j < n_sources; j++) {
+            fmi2ValueReference vr = (fmi2ValueReference)sources[j].vr;
+            CHECK(fmus[sources[j].inst].set_real(fmus[sources[j].inst].c, &vr, 1, &table[k * n_sources + j]),
+                  "fmi2SetReal (source)");
+        }
+        for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
+        if (k == n_steps) break;
+        for (i = 0; i < n_fmus; i++) CHECK(fmus[order[i]].do_step(fmus[order[i]].c, t, h, fmi2True), "fmi2DoStep");
+    }
+    wall = now(CLOCK_MONOTONIC) - t0;
+    cpu = now(CLOCK_PROCESS_CPUTIME_ID) - c0;
+    printf("steps %d wall %.6f cpu %.6f realtime_factor %.1f cpu_realtime_factor %.1f us_per_step %.2f\n", n_steps,
+           wall, cpu, n_steps * h / wall, n_steps * h / cpu, 1e6 * wall / n_steps);
+    out = fopen(argv[2], "w");
+    if (!out) return 1;
+    for (k = 0; k < n_logs; k++) {
+        Fmu *f = &fmus[logs[k][0]];
+        fmi2ValueReference vr = (fmi2ValueReference)logs[k][1];
+        fmi2Real v;
+        CHECK(f->get_real(f->c, &vr, 1, &v), "fmi2GetReal (final)");
+        fprintf(out, "%s,%d,%.17g\n", f->name, logs[k][1], v);
+    }
+    fclose(out);
+    for (i = 0; i < n_fmus; i++) {
+        fmus[i].terminate(fmus[i].c);
+        fmus[i].free_instance(fmus[i].c);
+    }
+    for (i = 0; i < n_fmus; i++) dlclose(fmus[i].lib);
+    free(params); free(conns); free(sources); free(table); free(logs); free(values);
+    return 0;
+}

@@ -106,11 +106,31 @@ def plant_data_lines(plant, name="PLANT_DATA"):
 
 
 # ---------------------------------------------------------------------- components
+def check_plant_supported(plant, what):
+    """FmuBuildError unless the plant is of the kind plant.c implements: control-affine alpha-table
+    aerodynamics, propeller and motor, thrust along body x through the cg, FASER's six surfaces."""
+    from models.plant import SURFACES
+    name = getattr(plant.data, "name", "the aircraft")
+    problems = []
+    if not hasattr(plant.rigid_body.aero, "_rows") or hasattr(plant.rigid_body.aero, "state_coefficients"):
+        problems.append("aerodynamics other than the control-affine alpha tables")
+    if not hasattr(plant.propulsion, "_cp"):
+        problems.append("propulsion other than propeller and motor")
+    if getattr(plant.rigid_body, "_thrust_offset", False):
+        problems.append("an inclined or offset thrust line")
+    if tuple(plant.actuators.names) != SURFACES:
+        problems.append(f"surfaces {tuple(plant.actuators.names)}")
+    if problems:
+        raise FmuBuildError(f"{what}: {name} has {', '.join(problems)}; the native backend's C (fmus/native/c/"
+                            f"plant.c) implements FASER's kind of model only: use --backend pythonfmu")
+
+
 def aircraft_lines(desc):
     from models.faults import CHANNELS
     from models.plant import OUTPUT_NAMES, STATE_NAMES, COMMAND_NAMES
     slave = desc.slave
     vr = desc.vr
+    check_plant_supported(slave.plant, "aircraft")
     lines = plant_data_lines(slave.plant)
     lines.append(_define("VR_SUBSTEPS", vr("substeps")))
     lines.append(_ints("VR_X0", [vr(f"x0.{n}") for n in STATE_NAMES]))
@@ -158,7 +178,9 @@ def filter_bank_lines(desc):
     kinds = [0 if ch is None else (2 if ch[0] == "thrust" else 1) for ch in s.channels]
     surf = [ch[1] if ch is not None and ch[0] == "surface" else -1 for ch in s.channels]
     pieces = np.array(sched._pieces, float)               # (intervals, 6, 4)
-    lines = plant_data_lines(AircraftPlant(s.propulsion.data))
+    plant = AircraftPlant(s.propulsion.data)
+    check_plant_supported(plant, "fdi_filter_bank")
+    lines = plant_data_lines(plant)
     lines += [_define("FB_NW", nw), _define("FB_P", p), _define("FB_M", m), _define("FB_NR", bank.n_r),
               _define("FB_NPAR", bank.n_parameters), _define("FB_T", bank.n_parameters + 1),
               _define("FB_NX", len(s.x_index)), _define("N_IN", len(s.input_names)),

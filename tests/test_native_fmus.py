@@ -425,3 +425,30 @@ def test_fmusim_runs_every_native_fmu_without_python_20_of_20(fmi_version, tmp_p
     for k in range(1, len(V)):
         x = plant.step_rk4(x, u, None, 0.01, 1)
     assert abs(V[-1] - x[0]) <= 1e-12 * abs(x[0]), (V[-1], x[0])
+
+
+def _fmucontainer():
+    return os.environ.get("FMUCONTAINER") or shutil.which("fmucontainer")
+
+
+@pytest.mark.skipif(not _fmucontainer(), reason="fmu-manipulation-toolbox not installed")
+def test_fmu_manipulation_toolbox_container_of_native_fmus(native_case, tmp_path):
+    """Renault's container (C) of the native FMUs: plant, controller and injector as the harness; the filter
+    bank's residuals lag one point as with the pythonfmu FMUs (it reads outputs after the step)."""
+    from design.fdi.filter_bank import FilterBank
+    from harness.closed_loop import fault_slot_parameters
+    from harness.other_hosts import _compare, fmu_manipulation_toolbox_container, run_container_isolated
+    sc, columns, data, _ = native_case
+    proc, path = fmu_manipulation_toolbox_container(_fmucontainer(), built_native_fmus(2), str(tmp_path),
+                                                    fault_slot_parameters(sc.faults))
+    assert proc.returncode == 0, proc.stderr[-500:]
+    names, values = run_container_isolated(path, HOST_STOP)
+    diff = _compare(columns, data, names, values)
+    _agree({k: v for k, v in diff.items() if not k.startswith("fdi.")}, columns, data)
+    bank = FilterBank(json.load(open(os.path.join(ARTIFACTS, "fdi_filters.json"))))
+    Y = np.column_stack([data[:, columns.index(n)] for n in ("V", "alpha", "q", "theta", "h")])
+    for k, fault in enumerate(bank.faults):
+        r_h = data[:, columns.index(f"residual.{fault}")]
+        r_c = values[:, names.index(f"fdi.residual.{fault}")]
+        lag = bank.H[k] @ (Y[1:] - Y[:-1]).T
+        assert np.max(np.abs(r_c[1:] - (r_h[1:] + lag))) < 1e-10

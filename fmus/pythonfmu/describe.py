@@ -7,30 +7,21 @@ an FMU's variables (names, value references, units, causality, variability,
 start values, output dependencies, initial unknowns) that other backends
 (:mod:`fmus.native`) reuse, so that they cannot drift from the slaves.
 """
-import importlib.util
-import os
-import sys
+import importlib
 import tempfile
 
 from fmus.components import FmuBuildError
-from fmus.pythonfmu.build import SLAVES_DIR, stage_resources
+from fmus.pythonfmu.build import slave_module, stage_resources
 
 
 def describe_slave(spec, artifact_paths, aircraft="faser", substeps=1):
     """(slave instance, FMI 2.0 ``modelDescription`` root) of ``spec``'s slave on freshly staged resources."""
     with tempfile.TemporaryDirectory(prefix=f"describe_{spec.key}_") as stage:
         stage_resources(spec, stage, artifact_paths, aircraft, substeps)
-        script = os.path.join(SLAVES_DIR, spec.script)
-        module_name = os.path.splitext(spec.script)[0]
-        sys.path.insert(0, SLAVES_DIR)
         try:
-            loader_spec = importlib.util.spec_from_file_location(module_name, script)
-            module = importlib.util.module_from_spec(loader_spec)
-            loader_spec.loader.exec_module(module)
+            module = importlib.import_module("fmus." + slave_module(spec)[:-3].replace("/", "."))
             slave = getattr(module, spec.model_identifier)(instance_name="describe", resources=stage)
             root = slave.to_xml()
         except Exception as err:
             raise FmuBuildError(f"{spec.key}: the slave's description failed: {type(err).__name__}: {err}") from None
-        finally:
-            sys.path.remove(SLAVES_DIR)
     return slave, root

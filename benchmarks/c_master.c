@@ -7,7 +7,8 @@
  * one row of source values per communication point, the connections (output -> input, by value reference
  * and type), the evaluation order. The algorithm is harness/master.py's: set-up and initialisation mode
  * with every connected input set in dependency order, then at each point t_k the sources are set, each
- * instance in order gets its inputs and its outputs are read, and every FMU steps t_k -> t_k + h (Jacobi).
+ * instance in order gets its inputs and its outputs are read, and every FMU, given the inputs that came from
+ * instances later in the order, steps t_k -> t_k + h (Jacobi).
  * Prints the wall and processor time of the stepping loop and the real-time factor; writes every
  * instance output read at the last point to FINAL.csv (instance.vr,value) for comparison with the harness.
  */
@@ -79,8 +80,8 @@ static double now(clockid_t clock)
 static Fmu fmus[MAXI];
 static int n_fmus, order[MAXI];
 
-/* inputs of instance i from the outputs read so far, then its outputs read into out[] */
-static void propagate(int i, const Conn *conns, int n_conns, double *values)
+/* inputs of instance i from the outputs read so far */
+static void set_inputs(int i, const Conn *conns, int n_conns, const double *values)
 {
     int k;
     for (k = 0; k < n_conns; k++) {
@@ -94,6 +95,13 @@ static void propagate(int i, const Conn *conns, int n_conns, double *values)
             CHECK(fmus[i].set_boolean(fmus[i].c, (const fmi2ValueReference *)&c->dst_vr, 1, &b), "fmi2SetBoolean");
         }
     }
+}
+
+/* inputs of instance i from the outputs read so far, then its outputs read into values[] */
+static void propagate(int i, const Conn *conns, int n_conns, double *values)
+{
+    int k;
+    set_inputs(i, conns, n_conns, values);
     for (k = 0; k < n_conns; k++) {
         const Conn *c = &conns[k];
         if (c->src != i) continue;
@@ -218,7 +226,10 @@ int main(int argc, char **argv)
         }
         for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
         if (k == n_steps) break;
-        for (i = 0; i < n_fmus; i++) CHECK(fmus[order[i]].do_step(fmus[order[i]].c, t, h, fmi2True), "fmi2DoStep");
+        for (i = 0; i < n_fmus; i++) {     /* inputs from instances later in the order, then the step */
+            set_inputs(order[i], conns, n_conns, values);
+            CHECK(fmus[order[i]].do_step(fmus[order[i]].c, t, h, fmi2True), "fmi2DoStep");
+        }
     }
     wall = now(CLOCK_MONOTONIC) - t0;
     cpu = now(CLOCK_PROCESS_CPUTIME_ID) - c0;

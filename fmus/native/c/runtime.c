@@ -145,9 +145,14 @@ int rt_settable(Instance *inst, unsigned vr, int type)
 
 void rt_update_outputs(Instance *inst)
 {
-    int i;
-    for (i = 0; i < N_VARS; i++)
-        if (VARS[i].causality == CA_INDEPENDENT) inst->v[i] = inst->time;
+    static int independent = -2;        /* value reference of the independent variable (FMI 3: time), -1: none */
+    if (independent == -2) {
+        int i;
+        independent = -1;
+        for (i = 0; i < N_VARS; i++)
+            if (VARS[i].causality == CA_INDEPENDENT) independent = i;
+    }
+    if (independent >= 0) inst->v[independent] = inst->time;
     if (!inst->outputs_valid) {
         model_outputs(inst);
         inst->outputs_valid = 1;

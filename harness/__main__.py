@@ -91,7 +91,7 @@ def cmd_ssp(args):
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
-    from design.common.output_paths import output_dir
+    from design.common.output_paths import output_dir, output_file
     parser = OneLineErrorParser(prog="python -m harness", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")
@@ -116,7 +116,7 @@ def build_parser():
     p = sub.add_parser("ssp", help="write the closed loop as an SSP archive")
     p.add_argument("scenario")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
-    p.add_argument("-o", "--output", required=True, help="the .ssp file to write")
+    p.add_argument("-o", "--output", required=True, type=output_file, help="the .ssp file to write")
     p.set_defaults(func=cmd_ssp)
     return parser
 

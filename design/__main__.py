@@ -10,6 +10,7 @@ stability   extended local stability (Shin, Definition 2) over a V x alpha grid 
 fdi         geometric LPV FDI filter bank from an affine LPV model file -> JSON
 fdi-model   affine LPV longitudinal model of the aircraft for FDI -> affine LPV model file (JSON)
 hinf        LTI H-infinity flight-path-angle / airspeed controller -> lti-controller JSON
+envelope-controller  gamma / airspeed tracking over the whole envelope (LQI gains on a V x h grid) -> JSON
 fdi-sim     closed-loop FDI experiment (controller + filter bank on the nonlinear and LPV plants)
 polytopic   Fujimori descriptor polytopic model + GS-dsc gains -> JSON (+ nu-gap/margin maps, plots)
 qlpv        quasi-LPV model of the longitudinal motion over (V, alpha) (Shin) -> JSON (+ plots)
@@ -250,6 +251,8 @@ def build_parser():
     add_fdi_model_parser(sub)
     from design.closed_loop.hinf_command import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
     add_hinf_parser(sub)
+    from design.closed_loop.envelope_command import add_envelope_parser   # envelope-controller -o CONTROLLER.json
+    add_envelope_parser(sub)
     from design.closed_loop.simulation import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
     from design.closed_loop.stabilizer_sim import fdi_sim_command   # ... and the 747's (aircraft with a stabiliser)
     add_fdi_sim_parser(sub).set_defaults(func=fdi_sim_command)

@@ -59,6 +59,8 @@ class FmuSpec:
 
 DESIGN_STEPS = {
     "hinf_controller.json": DesignStep("hinf_controller.json", ("hinf", "--aircraft", "{aircraft}")),
+    "envelope_controller.json": DesignStep("envelope_controller.json", ("envelope-controller", "--aircraft",
+                                                                        "{aircraft}", "--no-steps", "--quiet")),
     "polytopic.json": DesignStep("polytopic.json", ("polytopic", "--aircraft", "{aircraft}", "--grid", "0")),
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
@@ -77,6 +79,10 @@ FMU_SPECS = (
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/lti.py", "pythonfmu/lti_slave.py"),
             artifacts=(("hinf_controller.json", "hinf_controller.json"),),
             description="H-infinity LTI controller"),
+    FmuSpec("envelope_controller", "envelope_controller_fmu.py", "EnvelopeControllerFmu",
+            design_modules=("control/envelope_schedule.py",),
+            artifacts=(("envelope_controller.json", "envelope_controller.json"),),
+            description="envelope-wide gamma/speed tracking controller (LQI gains on a V x h grid)"),
     FmuSpec("gain_scheduled_controller", "gain_scheduled_controller_fmu.py", "GainScheduledControllerFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/gain_schedule.py"),
             artifacts=(("polytopic.json", "polytopic.json"),),

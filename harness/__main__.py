@@ -33,7 +33,7 @@ def cmd_check(args):
     scenario = load_scenario(args.scenario)
     _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
-    inst = {"hinf": "controller", "gain_scheduled": "controller"}
+    inst = {"hinf": "controller", "gain_scheduled": "controller", "envelope": "controller"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
     wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)

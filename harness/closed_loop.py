@@ -38,6 +38,7 @@ FMU_FILES = {
     "faults": "FaultInjectorFmu.fmu",
     "hinf": "HinfControllerFmu.fmu",
     "gain_scheduled": "GainScheduledControllerFmu.fmu",
+    "envelope": "EnvelopeControllerFmu.fmu",
     "fdi": "FdiFilterBankFmu.fmu",
 }
 FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")

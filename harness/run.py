@@ -104,7 +104,8 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     from fmus.build import build_fmus
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
-                "gain_scheduled": "gain_scheduled_controller", "fdi": "fdi_filter_bank"}
+                "gain_scheduled": "gain_scheduled_controller", "envelope": "envelope_controller",
+                "fdi": "fdi_filter_bank"}
     known = {s.key for s in FMU_SPECS}
     if spec_key["fdi"] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES["fdi"])):
         keys.append("fdi")
@@ -122,7 +123,7 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
             if k == "fdi":
                 continue
             raise ScenarioError(f"controller: {path} is missing (build it with python -m fmus build)"
-                                if k in ("hinf", "gain_scheduled") else f"{k}: {path} is missing")
+                                if k in ("hinf", "gain_scheduled", "envelope") else f"{k}: {path} is missing")
         paths[k] = path
     return paths
 
@@ -170,7 +171,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "fdi": "fdi"}
+                   "gain_scheduled": "controller", "envelope": "controller", "fdi": "fdi"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})

@@ -7,7 +7,7 @@ Format (SI units; every key is checked, an unknown one is an error)::
     aircraft = "faser"
     stop_time = 120.0              # s, > 0
     step_size = 0.01               # s, communication step, > 0, <= stop_time
-    controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "open_loop"
+    controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "envelope", "open_loop"
     substeps = 1                   # optional: RK4 steps of the aircraft per communication step
     [trim]
     speed = 25.0                   # m/s
@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
 
-CONTROLLERS = ("hinf", "gain_scheduled", "open_loop")
+CONTROLLERS = ("hinf", "gain_scheduled", "envelope", "open_loop")
 COMMAND_SIGNALS = ("gamma", "speed")
 COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4

@@ -25,46 +25,12 @@ import numpy as np
 
 from design.control.envelope import (DEFAULT_ALTITUDES, DEFAULT_SPEEDS, MIN_DECAY, EnvelopeDesignError,
                                      design_envelope_controller, frozen_eigenvalues)
-from design.control.envelope_schedule import EnvelopeSchedule
+from design.control.envelope_schedule import EnvelopeController, EnvelopeSchedule
 
 STEP_SPEEDS = (16.0, 20.0, 25.0, 30.0, 33.0)
 STEP_ALTITUDES = (0.0, 1000.0, 2000.0, 3000.0)
 GAMMA_STEP = 0.05
 SPEED_STEP = 2.0
-
-
-class EnvelopeLoop:
-    """The envelope controller as the FMU runs it: integrator state, output, step.
-
-    Parameters
-    ----------
-    schedule : EnvelopeSchedule
-    trim_thrust, trim_elevator : float, N and rad, the commands that hold the initial trim
-        (the integrators start where the commands equal them)
-    """
-
-    def __init__(self, schedule, trim_thrust, trim_elevator):
-        self.s = schedule
-        self.trim_u = np.array([trim_thrust, trim_elevator], dtype=float)
-        self.xi = None
-
-    def initial_integrators(self, m):
-        """xi (2,) with commands(xi, inputs m) = the trim commands (solves the 2 x 2 integral-gain block)."""
-        zero = np.zeros(2)
-        u0 = np.array(self.s.commands(zero, m["gamma_ref"], m["speed_ref"], m["V"], m["alpha"], m["q"],
-                                      m["theta"], m["h"]))
-        Ki = self.s.gain(m["V"], m["h"])[:, 4:]
-        return np.linalg.solve(Ki, u0 - self.trim_u)      # u = u0 - Ki xi
-
-    def output(self, m):
-        xi = self.initial_integrators(m) if self.xi is None else self.xi
-        return self.s.commands(xi, m["gamma_ref"], m["speed_ref"], m["V"], m["alpha"], m["q"], m["theta"], m["h"])
-
-    def step(self, m, dt):
-        if self.xi is None:
-            self.xi = self.initial_integrators(m)
-        self.xi = self.s.integrator_step(self.xi, m["gamma_ref"], m["speed_ref"], m["V"], m["alpha"], m["theta"],
-                                         m["h"], m["throttle"], dt)
 
 
 def initial_plant_state(plant, point):
@@ -97,7 +63,7 @@ def simulate_envelope_loop(schedule, plant, point, references, t_final, dt=0.01)
     x = initial_plant_state(plant, point)
     hold = list(plant.hold_commands(x))
     iT, ie = COMMAND_NAMES.index("thrust_cmd"), COMMAND_NAMES.index("elevator_cmd")
-    loop = EnvelopeLoop(schedule, hold[iT], hold[ie])
+    loop = EnvelopeController(schedule, hold[iT], hold[ie])
     n = int(round(t_final / dt)) + 1
     keys = ("V", "gamma", "h", "alpha", "q", "theta", "throttle")
     log = {k: np.empty(n) for k in keys + ("gamma_ref", "speed_ref", "thrust_cmd", "elevator_cmd")}

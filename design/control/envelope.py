@@ -54,6 +54,9 @@ DEFAULT_WEIGHTS = {
            "about 12 s with 15 %); 4 N of thrust (a third of the cruise "
            "thrust) and 0.1 rad of elevator count as large",
 }
+#: Reference prefilter: two equal first-order lags in series per reference (s); see
+#: design.control.envelope_schedule.EnvelopeController (keeps reference steps from throwing the elevator).
+PREFILTER_S = {"gamma": 0.5, "speed": 1.0}
 MIN_DECAY = 0.01     # 1/s: every frozen closed-loop eigenvalue must have real part below -MIN_DECAY
 
 
@@ -196,6 +199,7 @@ def design_envelope_controller(rigid_body, speeds=DEFAULT_SPEEDS, altitudes=DEFA
         "outputs": [n for n, _, _ in OUTPUTS], "output_units": [u for _, u, _ in OUTPUTS],
         "state_order": list(STATE_ORDER),
         "gains": K.tolist(),
+        "prefilter_s": dict(PREFILTER_S),
         "trim_tables": {"alpha_rad": alpha0.tolist(), "elevator_rad": de0.tolist(), "thrust_N": T0.tolist(),
                         "gamma_rad": 0.0, "thrust_limit": "none (level trims; thrust free)"},
         "constants": {"mass_kg": float(rigid_body.mass), "g_m_s2": GRAVITY,

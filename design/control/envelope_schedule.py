@@ -11,7 +11,8 @@ trim feedforward are interpolated bilinearly over a (V, h) grid::
     thrust_cmd   = thrust_t   - K_T(V, h) [e; xi]                       (N)
     elevator_cmd = elevator_t - K_e(V, h) [e; xi]                       (rad)
 
-with gamma = theta - alpha and the trim feedforward taken at the
+with gamma = theta - alpha, the references passed through a prefilter
+(:class:`EnvelopeController`) and the trim feedforward taken at the
 *reference* speed and the measured altitude (a pure feedforward: scheduling
 it on the measured speed would add a positive speed feedback through the
 drag curve)::
@@ -34,6 +35,7 @@ integrator step that would push the thrust command further into the limit
 is not taken.
 """
 import math
+from bisect import bisect_right
 
 import numpy as np
 
@@ -59,8 +61,7 @@ def _bilinear_weights(grid, value):
         return 0, 0.0
     if value >= grid[-1]:
         return n - 2, 1.0
-    i = int(np.searchsorted(grid, value, side="right")) - 1
-    i = min(max(i, 0), n - 2)
+    i = min(max(bisect_right(grid, value) - 1, 0), n - 2)
     return i, (value - grid[i]) / (grid[i + 1] - grid[i])
 
 
@@ -110,27 +111,38 @@ class EnvelopeSchedule:
             if not np.all(np.isfinite(arr)):
                 raise EnvelopeScheduleError(f"{name}: contains NaN or infinite entries")
         self._sV, self._sh = self.speeds.tolist(), self.altitudes.tolist()
+        self._Kflat = self.K.reshape(nV, nh, 12).tolist()
+        self._a0, self._de0, self._T0 = self.alpha0.tolist(), self.elevator0.tolist(), self.thrust0.tolist()
+        pf = artifact.get("prefilter_s", {"gamma": 0.0, "speed": 0.0})
+        self.prefilter = (float(pf["gamma"]), float(pf["speed"]))
 
-    def _interp(self, table, V, h):
+    def _cell(self, V, h):
+        """((index pairs), (weights)) of the bilinear interpolation at (V, h), clipped to the grid."""
         i, f = _bilinear_weights(self._sV, V)
         j, e = _bilinear_weights(self._sh, h)
-        return ((1 - f) * (1 - e) * table[i, j] + f * (1 - e) * table[i + 1, j]
-                + (1 - f) * e * table[i, j + 1] + f * e * table[i + 1, j + 1])
+        return (((i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)),
+                ((1.0 - f) * (1.0 - e), f * (1.0 - e), (1.0 - f) * e, f * e))
 
     def gain(self, V, h):
         """K (2, 6) at measured speed V (m/s) and altitude h (m), clipped to the grid."""
-        return self._interp(self.K, V, h)
+        cells, w = self._cell(V, h)
+        return sum(wk * self.K[c] for wk, c in zip(w, cells))
+
+    def gain_values(self, V, h):
+        """K at (V, h) as a flat list of 12 floats (row thrust, then row elevator), plain Python."""
+        cells, w = self._cell(V, h)
+        rows = [self._Kflat[i][j] for i, j in cells]
+        return [w[0] * a + w[1] * b + w[2] * c + w[3] * d for a, b, c, d in zip(*rows)]
 
     def trim(self, speed_ref, h, gamma_ref):
         """(alpha_t, theta_t, elevator_t, thrust_t) of the feedforward (rad, rad, rad, N)."""
-        i, f = _bilinear_weights(self._sV, speed_ref)
-        j, e = _bilinear_weights(self._sh, h)
-        w = ((1 - f) * (1 - e), f * (1 - e), (1 - f) * e, f * e)
-        cells = ((i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1))
-        a = sum(wk * self.alpha0[c] for wk, c in zip(w, cells))
-        de = sum(wk * self.elevator0[c] for wk, c in zip(w, cells))
-        T = sum(wk * self.thrust0[c] for wk, c in zip(w, cells)) + self.mass * self.g * math.sin(gamma_ref)
-        return float(a), float(a + gamma_ref), float(de), float(T)
+        cells, w = self._cell(speed_ref, h)
+        a = de = T = 0.0
+        for wk, (i, j) in zip(w, cells):
+            a += wk * self._a0[i][j]
+            de += wk * self._de0[i][j]
+            T += wk * self._T0[i][j]
+        return a, a + gamma_ref, de, T + self.mass * self.g * math.sin(gamma_ref)
 
     def outside(self, V, h):
         """True when (V, h) lies outside the design region."""
@@ -138,19 +150,85 @@ class EnvelopeSchedule:
         return not (v0 <= V <= v1 and h0 <= h <= h1)
 
     def commands(self, xi, gamma_ref, speed_ref, V, alpha, q, theta, h):
-        """(thrust_cmd N, elevator_cmd rad) and the error vector e (4,) for integrator state xi (2,)."""
+        """(thrust_cmd N, elevator_cmd rad) for integrator state xi (2,) and the (filtered) references."""
         a_t, th_t, de_t, T_t = self.trim(speed_ref, h, gamma_ref)
-        K = self.gain(V, h)
-        x = np.array([V - speed_ref, alpha - a_t, q, theta - th_t, xi[0], xi[1]])
-        u = K @ x
-        return T_t - float(u[0]), de_t - float(u[1])
+        k = self.gain_values(V, h)
+        x = (V - speed_ref, alpha - a_t, q, theta - th_t, xi[0], xi[1])
+        uT = k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3] + k[4] * x[4] + k[5] * x[5]
+        ue = k[6] * x[0] + k[7] * x[1] + k[8] * x[2] + k[9] * x[3] + k[10] * x[4] + k[11] * x[5]
+        return T_t - uT, de_t - ue
 
     def integrator_step(self, xi, gamma_ref, speed_ref, V, alpha, theta, h, throttle, dt):
-        """Integrator state after dt with the inputs held (exact for a pure integrator), with anti-windup."""
-        d = np.array([(theta - alpha) - gamma_ref, V - speed_ref]) * dt
+        """Integrator state after dt with the inputs held, with conditional-integration anti-windup."""
+        dg, dv = ((theta - alpha) - gamma_ref) * dt, (V - speed_ref) * dt
         full, idle = throttle >= self.throttle_full, throttle <= self.throttle_idle
         if full or idle:
-            dT = -float(self.gain(V, h)[0, 4:] @ d)     # thrust command change the step would cause
+            k = self.gain_values(V, h)
+            dT = -(k[4] * dg + k[5] * dv)      # thrust command change the step would cause
             if (full and dT > 0.0) or (idle and dT < 0.0):
-                return np.array(xi, dtype=float)
-        return np.asarray(xi, dtype=float) + d
+                return [xi[0], xi[1]]
+        return [xi[0] + dg, xi[1] + dv]
+
+
+class EnvelopeController:
+    """The controller's dynamics: reference prefilter, integrators, anti-windup, initialisation.
+
+    The references pass through a prefilter (two equal first-order lags in
+    series per reference, time constants ``prefilter_s`` of the artifact,
+    stepped exactly for a held input): without it a step of ``gamma_ref``
+    moves theta_t at once and the proportional gain throws the elevator by up
+    to 0.4 rad in one sample. The control law sees the filtered references.
+
+    State: prefilter [g1, g2, v1, v2] and integrators xi = [xi_gamma, xi_V].
+    Until the first step the state is not fixed: the prefilter equals the
+    references and xi solves commands = (trim_thrust, trim_elevator) at the
+    current inputs (so a loop started at any trim starts at rest); the first
+    :meth:`step` freezes it and advances it.
+
+    Parameters
+    ----------
+    schedule : EnvelopeSchedule
+    trim_thrust, trim_elevator : float, N and rad
+
+    Inputs are passed as a dict ``m`` with the names of INPUTS.
+    """
+
+    def __init__(self, schedule, trim_thrust, trim_elevator):
+        self.s = schedule
+        self.trim_thrust, self.trim_elevator = float(trim_thrust), float(trim_elevator)
+        self.tau_gamma, self.tau_speed = schedule.prefilter
+        self.filters = None
+        self.xi = None
+
+    def _state(self, m):
+        if self.xi is not None:
+            return self.filters, self.xi
+        filters = [m["gamma_ref"], m["gamma_ref"], m["speed_ref"], m["speed_ref"]]
+        T0, e0 = self.s.commands((0.0, 0.0), m["gamma_ref"], m["speed_ref"], m["V"], m["alpha"], m["q"],
+                                 m["theta"], m["h"])
+        k = self.s.gain_values(m["V"], m["h"])
+        # u = u0 - Ki xi = trim  ->  Ki xi = u0 - trim, Ki = [[k4, k5], [k10, k11]]
+        bT, be = T0 - self.trim_thrust, e0 - self.trim_elevator
+        det = k[4] * k[11] - k[5] * k[10]
+        return filters, [(bT * k[11] - k[5] * be) / det, (k[4] * be - k[10] * bT) / det]
+
+    def output(self, m):
+        """(thrust_cmd N, elevator_cmd rad) at the inputs m."""
+        f, xi = self._state(m)
+        return self.s.commands(xi, f[1], f[3], m["V"], m["alpha"], m["q"], m["theta"], m["h"])
+
+    def step(self, m, dt):
+        """Advance the state by dt with the inputs m held."""
+        f, xi = self._state(m)
+        self.xi = self.s.integrator_step(xi, f[1], f[3], m["V"], m["alpha"], m["theta"], m["h"], m["throttle"], dt)
+        self.filters = [*_lag2(f[0], f[1], m["gamma_ref"], self.tau_gamma, dt),
+                        *_lag2(f[2], f[3], m["speed_ref"], self.tau_speed, dt)]
+
+
+def _lag2(x1, x2, r, tau, dt):
+    """Exact step of x1' = (r - x1)/tau, x2' = (x1 - x2)/tau over dt with r held."""
+    if tau <= 0.0:
+        return r, r
+    a = math.exp(-dt / tau)
+    e1, e2 = x1 - r, x2 - r
+    return r + a * e1, r + a * e2 + (dt / tau) * a * e1

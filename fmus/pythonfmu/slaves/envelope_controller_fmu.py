@@ -16,12 +16,13 @@ outputs      ``thrust_cmd`` (N), ``elevator_cmd`` (rad): direct feedthrough from
              design region, the gains of its nearest point are used)
 
 Timing: the outputs at a communication point use the inputs of that point
-and the integrator state; ``do_step(t, h)`` advances the two integrators of
-the tracking errors by h with the inputs held (exact for an integrator),
-with conditional-integration anti-windup on the thrust limits. The
-integrators start where the commands equal ``trim.thrust`` and
-``trim.elevator`` (solved from the inputs of the first step), so a loop
-started at a trim starts at rest whatever the trim.
+and the state (:class:`design.control.envelope_schedule.EnvelopeController`:
+reference prefilter, two integrators of the tracking errors);
+``do_step(t, h)`` advances it by h with the inputs held, with
+conditional-integration anti-windup on the thrust limits. Until the first
+step the integrators sit where the commands equal ``trim.thrust`` and
+``trim.elevator`` at the current inputs and the prefilter at the
+references, so a loop started at a trim starts at rest whatever the trim.
 """
 from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
 from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
@@ -30,7 +31,7 @@ keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround,
 
 import numpy as np
 
-from design.control.envelope_schedule import INPUTS, OUTPUTS, EnvelopeSchedule
+from design.control.envelope_schedule import INPUTS, OUTPUTS, EnvelopeController, EnvelopeSchedule
 
 
 class EnvelopeControllerFmu(Fmi2Slave):
@@ -50,12 +51,12 @@ class EnvelopeControllerFmu(Fmi2Slave):
         self.trim_u = {"thrust": T0, "elevator": de0}
         self.u = {"gamma_ref": 0.0, "speed_ref": V0, "V": V0, "alpha": a0, "q": 0.0, "theta": th0, "h": h0,
                   "throttle": 0.5}
-        self.xi = None                 # integrator state; None until the first step (then solved from the inputs)
+        self.controller = EnvelopeController(s, T0, de0)
         self.outputs = VectorOutput(self._compute)
         for name, unit in (("thrust", "N"), ("elevator", "rad")):
             self.add_real(f"trim.{name}", "parameter", unit, f"{name} command at the initial trim (the integrators "
                           "start where the commands equal it)", getter=self.item_getter(self.trim_u, name),
-                          setter=self.item_setter(self.trim_u, name, self.outputs.invalidate), start=self.trim_u[name])
+                          setter=self.item_setter(self.trim_u, name, self._set_trim), start=self.trim_u[name])
         for name, unit, what in INPUTS:
             self.add_real(name, "input", unit, what, getter=self.item_getter(self.u, name),
                           setter=self.item_setter(self.u, name, self.outputs.invalidate), start=self.u[name])
@@ -67,19 +68,13 @@ class EnvelopeControllerFmu(Fmi2Slave):
                          "point of the region are used", getter=lambda: bool(self.outputs.values()[2]),
                          feedthrough=["V", "h"], initial_dependencies=["V", "h"])
 
-    def _integrators(self):
-        if self.xi is not None:
-            return self.xi
-        u, s = self.u, self.schedule
-        u0 = np.array(s.commands((0.0, 0.0), u["gamma_ref"], u["speed_ref"], u["V"], u["alpha"], u["q"],
-                                 u["theta"], u["h"]))
-        Ki = s.gain(u["V"], u["h"])[:, 4:]
-        return np.linalg.solve(Ki, u0 - np.array([self.trim_u["thrust"], self.trim_u["elevator"]]))
+    def _set_trim(self):
+        self.controller.trim_thrust, self.controller.trim_elevator = self.trim_u["thrust"], self.trim_u["elevator"]
+        self.outputs.invalidate()
 
     def _compute(self):
         u = self.u
-        T, de = self.schedule.commands(self._integrators(), u["gamma_ref"], u["speed_ref"], u["V"], u["alpha"],
-                                       u["q"], u["theta"], u["h"])
+        T, de = self.controller.output(u)
         return [T, de, 1.0 if self.schedule.outside(u["V"], u["h"]) else 0.0]
 
     def exit_initialization_mode(self):
@@ -89,8 +84,6 @@ class EnvelopeControllerFmu(Fmi2Slave):
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
-        u = self.u
-        self.xi = self.schedule.integrator_step(self._integrators(), u["gamma_ref"], u["speed_ref"], u["V"],
-                                                u["alpha"], u["theta"], u["h"], u["throttle"], step_size)
+        self.controller.step(self.u, step_size)
         self.outputs.invalidate()
         return True

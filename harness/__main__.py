@@ -5,6 +5,7 @@ Commands
 run        co-simulate one scenario through the FMUs; writes DIR/timeseries.csv,
            DIR/summary.json and plots; prints the metrics table
 check      read a scenario and check its wiring without running it
+sweep      run a scenario at every trim of a speed x altitude grid; writes DIR/sweep.csv and heat maps
 hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
            fmi-sim) and compare them with the harness
 
@@ -27,12 +28,13 @@ def cmd_run(args):
 def cmd_check(args):
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import check_design_region, fdi_thresholds, locate_fmus, trim_scenario
     from harness.scenario import load_scenario
     from harness.wiring import check_wiring
     scenario = load_scenario(args.scenario)
-    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
+    check_design_region(scenario, paths)
+    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     inst = {"hinf": "controller", "gain_scheduled": "controller", "envelope": "controller"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
@@ -40,6 +42,16 @@ def cmd_check(args):
     plan = check_wiring(wiring, mds)
     print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
           f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")
+    return 0
+
+
+def cmd_sweep(args):
+    from harness.sweep import format_sweep_table, run_sweep
+    rows = run_sweep(args.scenario, args.speeds, args.altitudes, args.output, fmu_dir=args.fmus,
+                     progress=not args.quiet)
+    print(format_sweep_table(rows))
+    print(f"wrote sweep.csv, sweep.json, sweep_*.png and {len(set(r['run_dir'] for r in rows))} run directories "
+          f"in {args.output}")
     return 0
 
 
@@ -96,6 +108,14 @@ def build_parser():
     p.add_argument("scenario")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
     p.set_defaults(func=cmd_check)
+    p = sub.add_parser("sweep", help="run a scenario at every trim of a speed x altitude grid")
+    p.add_argument("scenario", help="scenario TOML file (its trim is replaced at each grid point)")
+    p.add_argument("--speeds", type=float, nargs="+", required=True, help="trim airspeeds, m/s")
+    p.add_argument("--altitudes", type=float, nargs="+", required=True, help="trim altitudes, m")
+    p.add_argument("-o", "--output", required=True, help="output folder (one run directory per trim inside)")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)

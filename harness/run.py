@@ -128,6 +128,52 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     return paths
 
 
+#: Design regions recorded in the FMUs' artifacts: instance key -> (resource, reader of (speed, altitude) ranges).
+def _envelope_region(art):
+    return art["region"]["speed_m_s"], art["region"]["altitude_m"]
+
+
+def _fdi_region(art):
+    env = art["scheduling"]["box"]["envelope"]
+    return env["speed_m_s"], env["altitude_m"]
+
+
+DESIGN_REGIONS = {"envelope": ("resources/artifacts/envelope_controller.json", _envelope_region,
+                               "envelope controller"),
+                  "fdi": ("resources/artifacts/fdi_model.json", _fdi_region, "FDI filter bank")}
+
+
+def design_region(key, path):
+    """((speed low, high) m/s, (altitude low, high) m, label) an FMU was designed for, or None."""
+    import json
+    import zipfile
+    if key not in DESIGN_REGIONS:
+        return None
+    resource, reader, label = DESIGN_REGIONS[key]
+    try:
+        with zipfile.ZipFile(path) as z:
+            art = json.loads(z.read(resource))
+        (v0, v1), (h0, h1) = reader(art)
+    except (KeyError, ValueError, OSError, zipfile.BadZipFile):
+        return None
+    return (float(v0), float(v1)), (float(h0), float(h1)), label
+
+
+def check_design_region(scenario, paths):
+    """ScenarioError naming ``trim.speed`` or ``trim.altitude`` when the trim lies outside an FMU's design region."""
+    tr = scenario.trim
+    for key, path in paths.items():
+        region = design_region(key, path)
+        if region is None:
+            continue
+        (v0, v1), (h0, h1), label = region
+        where = f"the region the FMUs were designed for is V {v0:g}-{v1:g} m/s, h {h0:g}-{h1:g} m ({label})"
+        if not v0 <= tr.speed <= v1:
+            raise ScenarioError(f"trim.speed: {tr.speed:g} m/s is outside {where}")
+        if not h0 <= tr.altitude <= h1:
+            raise ScenarioError(f"trim.altitude: {tr.altitude:g} m is outside {where}")
+
+
 def fdi_thresholds(md, scenario):
     """{parameter: value} for the FDI FMU's ``threshold.<ch>`` parameters and {residual.<ch>: threshold} used."""
     params, used = {}, {}
@@ -167,8 +213,9 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     if scenario.controller == "gain_scheduled" and scenario.commands:
         raise ScenarioError("command: the gain-scheduled state feedback regulates to the trim and follows no "
                             "reference; remove the [[command]] tables or use controller = \"hinf\"")
-    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
+    check_design_region(scenario, paths)
+    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
                    "gain_scheduled": "controller", "envelope": "controller", "fdi": "fdi"}

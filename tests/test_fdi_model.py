@@ -46,9 +46,8 @@ def _documented_equations(model, x, de, T):
     CXw_d, CZw_d = K[0, de_col] * ca + K[2, de_col] * sa, K[2, de_col] * ca - K[0, de_col] * sa
     qbar = 0.5 * density(h) * V * V
     gam = th - a
-    a_ref = c["alpha_ref_rad"]
-    Vdot = S / m * qbar * CXw_o - g * math.sin(gam) + S / m * qbar * CXw_d * de + math.cos(a_ref) / m * T
-    adot = (1 - c["density_ref_kg_m3"] * S * cb * c["CLq"] / (4 * m)) * q + S / m * qbar / V * CZw_o \
+    Vdot = S / m * qbar * CXw_o - g * math.sin(gam) + S / m * qbar * CXw_d * de + math.cos(a) / m * T
+    adot = (1 - density(h) * S * cb * c["CLq"] / (4 * m)) * q + S / m * qbar / V * CZw_o \
         + g * math.cos(gam) / V + S / m * qbar / V * CZw_d * de - math.sin(a) / (m * V) * T
     qdot = S * cb ** 2 * c["Cmq"] / (2 * Iyy) * qbar / V * q + S * cb / Iyy * qbar * (K[4, one] + K[4, de_col] * de)
     return np.array([Vdot, adot, qdot, q, V * math.sin(gam)])

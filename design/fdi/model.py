@@ -40,7 +40,7 @@ CXw_q = 0 and CZw_q = -CLq exactly, because models.aero builds them as
 CXq = CLq sin(a), CZq = -CLq cos(a) with constant CLq, Cmq (checked at build
 time, see ``approximation``).
 
-Scheduling parameters (N = 9), each a function of measured V, alpha, theta, h
+Scheduling parameters (N = 11), each a function of measured V, alpha, theta, h
 that multiplies one entry of A or B, so the model is *exactly* affine in them:
 
     rho_1 axial_accel        S/m qbar CXw_o(a) - g sin(gamma)   m/s^2   B[V, fictitious]
@@ -52,6 +52,8 @@ that multiplies one entry of A or B, so the model is *exactly* affine in them:
     rho_7 qbar_Cm_o          qbar Cm_o(a)                       Pa      B[q, fictitious] (x S cbar/Iyy)
     rho_8 qbar_Cm_de         qbar Cm_de(a)                      Pa      B[q, elevator] (x S cbar/Iyy)
     rho_9 climb_rate         V sin(gamma)                       m/s     B[h, fictitious]
+    rho_10 cos_alpha         cos(a)                             1       B[V, thrust] (x 1/m)
+    rho_11 air_density       density(h)                         kg/m^3  A[alpha, q] (x -S cbar CLq / (4 m))
 
 Their ranges over the envelope (the box of the model file) come from
 :func:`parameter_box`. They play the roles of the paper's Table 1 (qbar/V,
@@ -61,12 +63,14 @@ h 3000-12000 m and V 80-300 m/s, but to V 150-280 m/s, h 1000-11000 m: see
 ``tests/test_fdi_model.py::test_paper_table1_ranges_belong_to_another_envelope``.)
 The terms that are not linear in
 the states and inputs multiply the fictitious input (held at 1), as the paper
-does for the 747 (Appendix B). Two small terms are frozen at the reference
-(trim) point instead of adding parameters, and these are the only
-approximations of the model with respect to the longitudinal rigid body:
-
-* B[V, thrust] = cos(alpha_ref)/m instead of cos(alpha)/m;
-* A[alpha, q] uses the density at the reference altitude.
+does for the 747 (Appendix B). The model of the healthy aircraft is exact
+with respect to the longitudinal rigid body: the two small terms that an
+earlier version froze at the reference point (B[V, thrust] = cos(alpha_ref)/m
+and the density of A[alpha, q] at the reference altitude) are parameters
+rho_10 and rho_11. Frozen, they turned every thrust change and pitch-rate
+transient into a residual away from the reference (a speed step at 16 m/s,
+2000 m: 0.19 N on the thrust residual, 40 % of its threshold), which the
+envelope-wide bank cannot afford.
 
 Fault directions (Eqs. 29-30): the elevator fault enters along the elevator
 column of B, thrust along the thrust column. With C = I the unobservability
@@ -129,6 +133,8 @@ PARAMETER_TABLE = (
     ("qbar_Cm_o", "Pa", "qbar * Cm_o(alpha)", ("B", "q", "fictitious"), "basic pitch moment times qbar"),
     ("qbar_Cm_de", "Pa", "qbar * Cm_de(alpha)", ("B", "q", "elevator"), "elevator pitch moment derivative times qbar"),
     ("climb_rate", "m/s", "V * sin(gamma)", ("B", "h", "fictitious"), "rate of climb"),
+    ("cos_alpha", "1", "cos(alpha)", ("B", "V", "thrust"), "thrust component along the path"),
+    ("air_density", "kg/m^3", "density(h)", ("A", "alpha", "q"), "air density (the CLq term of the alpha equation)"),
 )
 PARAMETERS = tuple(row[0] for row in PARAMETER_TABLE)
 PARAMETER_UNITS = tuple(row[1] for row in PARAMETER_TABLE)
@@ -156,9 +162,9 @@ class Envelope:
     altitude : (float, float), m
     gamma : (float, float), rad, flight-path angle
     """
-    speed: tuple = (18.0, 32.0)
-    alpha: tuple = (math.radians(-2.0), math.radians(12.0))
-    altitude: tuple = (0.0, 500.0)
+    speed: tuple = (15.0, 34.0)
+    alpha: tuple = (math.radians(-2.0), math.radians(16.0))
+    altitude: tuple = (0.0, 3000.0)
     gamma: tuple = (-0.2, 0.2)
 
     def __post_init__(self):
@@ -176,7 +182,7 @@ class Envelope:
 
 
 class SchedulingFunction:
-    """rho(V, alpha, theta, h): the nine scheduling parameters from measured signals.
+    """rho(V, alpha, theta, h): the scheduling parameters (N_PARAMETERS) from measured signals.
 
     Parameters
     ----------
@@ -241,7 +247,7 @@ class SchedulingFunction:
         return [((a * h + b) * h + c) * h + d for a, b, c, d in self._pieces[i]]
 
     def values(self, V, alpha, theta, h):
-        """rho as a list of nine floats in the order of PARAMETERS (see :meth:`__call__`)."""
+        """rho as a list of N_PARAMETERS floats in the order of PARAMETERS (see :meth:`__call__`)."""
         V, alpha, theta, h = float(V), float(alpha), float(theta), float(h)
         if not (V > 0.0 and math.isfinite(alpha) and math.isfinite(theta) and math.isfinite(h)):
             raise FDIModelError(f"scheduling: needs finite signals and V > 0, got V={V!r}, alpha={alpha!r}, "
@@ -250,7 +256,8 @@ class SchedulingFunction:
         ca, sa = math.cos(alpha), math.sin(alpha)
         cxo, czo = kxo * ca + kzo * sa, kzo * ca - kxo * sa
         cxd, czd = kxd * ca + kzd * sa, kzd * ca - kxd * sa
-        qbar = 0.5 * density(h) * V * V
+        rho_air = density(h)
+        qbar = 0.5 * rho_air * V * V
         gamma = theta - alpha
         g, k = GRAVITY, self._k
         sg = math.sin(gamma)
@@ -264,10 +271,12 @@ class SchedulingFunction:
             qbar * cmo,
             qbar * cmd,
             V * sg,
+            ca,
+            rho_air,
         ]
 
     def __call__(self, V, alpha, theta, h):
-        """rho, ndarray (9,), in the order of PARAMETERS.
+        """rho, ndarray (N_PARAMETERS,), in the order of PARAMETERS.
 
         Parameters
         ----------
@@ -298,9 +307,9 @@ class LongitudinalFDIModel:
 
     Attributes
     ----------
-    A : ndarray (10, 5, 5); B : ndarray (10, 5, 3); C : ndarray (5, 5)
-    L_el, L_T : ndarray (10, 5, 1), affine fault directions
-    rho_min, rho_max : ndarray (9,), the parameter box
+    A : ndarray (N + 1, 5, 5); B : ndarray (N + 1, 5, 3) (N = N_PARAMETERS); C : ndarray (5, 5)
+    L_el, L_T : ndarray (N + 1, 5, 1), affine fault directions
+    rho_min, rho_max : ndarray (N,), the parameter box
     scheduling : SchedulingFunction
     constants : dict (SI)
     """
@@ -332,13 +341,13 @@ class LongitudinalFDIModel:
         B = np.zeros((N + 1, n, nu))
         s = _SIDX
         u = _UIDX
-        A[0, s["alpha"], s["q"]] = 1.0 - rho_air_ref * S * c * CLq / (4.0 * m)
+        A[0, s["alpha"], s["q"]] = 1.0
         A[0, s["theta"], s["q"]] = 1.0
-        B[0, s["V"], u["thrust"]] = math.cos(a_ref) / m
         scale = {  # the constant multiplying each parameter in its matrix entry
             "axial_accel": 1.0, "qbar_CXw_de": S / m, "sin_alpha_over_V": -1.0 / m, "normal_rate": 1.0,
             "qbar_CZw_de_over_V": S / m, "qbar_over_V": S * c * c * Cmq / (2.0 * Iyy),
             "qbar_Cm_o": S * c / Iyy, "qbar_Cm_de": S * c / Iyy, "climb_rate": 1.0,
+            "cos_alpha": 1.0 / m, "air_density": -S * c * CLq / (4.0 * m),
         }
         self.parameter_scale = scale
         for i, (name, _, _, (mat, row, col), _) in enumerate(PARAMETER_TABLE):
@@ -379,7 +388,7 @@ class LongitudinalFDIModel:
         return np.hstack((self._affine(self.L_el, rho), self._affine(self.L_T, rho)))
 
     def rho(self, x):
-        """Scheduling parameters (9,) at the model state x = [V, alpha, q, theta, h]."""
+        """Scheduling parameters (N,) at the model state x = [V, alpha, q, theta, h]."""
         return self.scheduling(x[0], x[1], x[3], x[4])
 
     def derivative(self, x, u, v=(0.0, 0.0), rho=None):
@@ -389,7 +398,7 @@ class LongitudinalFDIModel:
         ----------
         x : (5,) state; u : (3,) [elevator rad, thrust N, fictitious (1)]
         v : (2,) fault signals [rad, N]
-        rho : (9,), optional; default rho(x) (quasi-LPV)
+        rho : (N,), optional; default rho(x) (quasi-LPV)
         """
         x = np.asarray(x, float)
         rho = self.rho(x) if rho is None else np.asarray(rho, float)
@@ -469,8 +478,6 @@ class LongitudinalFDIModel:
                 "box": {"envelope": self.envelope.as_dict(), **self.box_info},
             },
             "frozen_terms": {
-                "B[V, thrust]": f"cos(alpha_ref)/m, alpha_ref = {self.reference.alpha!r} rad",
-                "A[alpha, q]": f"1 - rho_air(h_ref) S cbar CLq / (4 m), h_ref = {self.reference.altitude!r} m",
                 "L_el": f"elevator drag = kappa * pitch-moment term, kappa = {self.kappa!r} (s^2 m/s^2 per rad/s^2)",
                 "L_T": "thrust column at the reference point",
             },
@@ -509,7 +516,7 @@ def parameter_box(scheduling, envelope, n_speed=29, n_alpha=113, n_altitude=6, n
 
     Returns
     -------
-    rho_min, rho_max : ndarray (9,)
+    rho_min, rho_max : ndarray (N_PARAMETERS,)
     info : dict documenting the grid
     """
     e = envelope
@@ -538,6 +545,8 @@ def parameter_box(scheduling, envelope, n_speed=29, n_alpha=113, n_altitude=6, n
         qbar * cmo,
         qbar * cmd,
         V * np.sin(gam),
+        np.cos(a),
+        rho_air,
     ]
     lo = np.array([np.min(np.broadcast_to(v, shape)) for v in values])
     hi = np.array([np.max(np.broadcast_to(v, shape)) for v in values])

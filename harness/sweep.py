@@ -1,0 +1,233 @@
+"""Run one scenario at every trim of a speed x altitude grid: ``python -m harness sweep``.
+
+``run_sweep(scenario, speeds, altitudes, out_dir)`` runs the scenario (its
+commands, faults and thresholds unchanged) trimmed at each (speed, altitude)
+through :func:`harness.run.run_scenario`, each in its own run directory
+``DIR/V<speed>_h<altitude>/``, and writes
+
+* ``DIR/sweep.csv``: one row per trim and fault (one row per trim when the
+  scenario has no fault) with the columns of :data:`COLUMNS`;
+* heat maps over V x h (PNG): ``sweep_detection_delay.png`` (largest
+  detection delay of the trim's faults; a fault not detected is marked),
+  ``sweep_false_alarms.png``, ``sweep_residual_ratio.png`` (fault-free
+  max |residual| / threshold), ``sweep_tracking_error.png`` (RMS of
+  gamma - gamma_ref and V - speed_ref);
+* ``DIR/sweep.json``: the same rows and the grid.
+
+Definitions (per run): ``max_residual_ratio`` is the largest
+|residual.<ch>| / threshold.<ch> over all monitored residuals and every
+logged time at which no fault acts and none ended less than the grace time
+before (the fault-free part of the run); ``gamma_rms_error_rad`` and
+``speed_rms_error_m_s`` are the RMS of gamma - gamma_ref and V - speed_ref
+over the whole run. Detection columns are those of ``summary.json``
+(:mod:`harness.metrics`); ``false_alarms`` counts the run's false alarms
+(the same number on every row of a trim).
+"""
+import csv
+import json
+import math
+import os
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from harness.run import RunFailed, run_scenario
+from harness.scenario import Scenario, ScenarioError, TrimSpec, load_scenario
+
+COLUMNS = ("speed_m_s", "altitude_m", "status", "fault", "channel", "kind", "magnitude", "start_s", "detected",
+           "isolated", "detection_delay_s", "false_alarms", "max_residual_ratio", "gamma_rms_error_rad",
+           "speed_rms_error_m_s", "run_dir")
+#: Refuse a sweep larger than this many communication steps in total (about an hour at 100 Hz and 30x).
+MAX_TOTAL_STEPS = 10_000_000
+
+
+def run_directory_name(speed, altitude):
+    return f"V{speed:g}_h{altitude:g}"
+
+
+def _fault_free_mask(time, scenario):
+    mask = np.ones(time.shape, dtype=bool)
+    for f in scenario.faults:
+        mask &= ~((time >= f.start) & (time < f.stop + scenario.grace))
+    return mask
+
+
+def _read_columns(path, names):
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        idx = {n: header.index(n) for n in names if n in header}
+        data = {n: [] for n in idx}
+        for row in reader:
+            for n, i in idx.items():
+                data[n].append(float(row[i]))
+    return {n: np.array(v) for n, v in data.items()}
+
+
+def run_metrics(run_dir, scenario, summary):
+    """(max fault-free residual ratio, gamma RMS error rad, speed RMS error m/s) of one run."""
+    res = [k for k in summary.get("thresholds", {})]
+    cols = _read_columns(os.path.join(run_dir, "timeseries.csv"),
+                         ["time", "gamma", "gamma_ref", "V", "speed_ref"] + res)
+    t = cols["time"]
+    ok = _fault_free_mask(t, scenario)
+    ratio = 0.0
+    for r in res:
+        if r in cols and ok.any():
+            ratio = max(ratio, float(np.max(np.abs(cols[r][ok])) / summary["thresholds"][r]))
+    g = float(np.sqrt(np.mean((cols["gamma"] - cols["gamma_ref"]) ** 2))) if "gamma_ref" in cols else math.nan
+    v = float(np.sqrt(np.mean((cols["V"] - cols["speed_ref"]) ** 2))) if "speed_ref" in cols else math.nan
+    return ratio if res else math.nan, g, v
+
+
+def check_grid(speeds, altitudes, scenario):
+    """Validate the grid and the cost of the sweep (ScenarioError naming the option)."""
+    for name, values in (("--speeds", speeds), ("--altitudes", altitudes)):
+        if not values:
+            raise ScenarioError(f"{name}: give at least one value")
+        if any(not math.isfinite(v) for v in values):
+            raise ScenarioError(f"{name}: values must be finite numbers")
+        if len(set(values)) != len(values):
+            raise ScenarioError(f"{name}: repeated value")
+    if any(v <= 0.0 for v in speeds):
+        raise ScenarioError("--speeds: speeds must be positive (m/s)")
+    total = len(speeds) * len(altitudes) * scenario.n_steps
+    if total > MAX_TOTAL_STEPS:
+        raise ScenarioError(f"--speeds/--altitudes: {len(speeds) * len(altitudes)} runs of {scenario.n_steps} steps "
+                            f"= {total} steps exceed the limit {MAX_TOTAL_STEPS}; sweep fewer trims or shorten "
+                            f"stop_time")
+
+
+def run_sweep(scenario, speeds, altitudes, out_dir, fmu_dir=None, progress=True, log=sys.stderr):
+    """Run the scenario at every (speed, altitude); returns the list of row dicts (also written to sweep.csv).
+
+    Every trim is checked (the trim exists, it lies inside the FMUs' design
+    region) before the first run starts; a bad one is a ScenarioError naming
+    ``trim.speed`` / ``trim.altitude`` and the grid point.
+    """
+    from design.common.progress import ProgressBar
+    from harness.run import DEFAULT_FMU_DIR, check_design_region, locate_fmus, trim_scenario
+    fmu_dir = fmu_dir or DEFAULT_FMU_DIR
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    speeds, altitudes = [float(v) for v in speeds], [float(h) for h in altitudes]
+    check_grid(speeds, altitudes, scenario)
+    paths = locate_fmus(scenario, fmu_dir, True, log)
+    grid = [(V, h) for h in altitudes for V in speeds]
+    variants = []
+    for V, h in grid:
+        sc = replace(scenario, trim=TrimSpec(V, h, scenario.trim.gamma),
+                     name=f"{scenario.name}_{run_directory_name(V, h)}")
+        try:
+            check_design_region(sc, paths)
+            trim_scenario(sc)
+        except ScenarioError as err:
+            raise ScenarioError(f"{err} (sweep point {V:g} m/s, {h:g} m)") from None
+        variants.append(sc)
+    os.makedirs(out_dir, exist_ok=True)
+    rows = []
+    with ProgressBar(len(grid), f"sweep {scenario.name}", stream=log if progress else None) as bar:
+        for (V, h), sc in zip(grid, variants):
+            run_dir = os.path.join(out_dir, run_directory_name(V, h))
+            try:
+                summary = run_scenario(sc, run_dir, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
+            except RunFailed:
+                with open(os.path.join(run_dir, "summary.json")) as fh:
+                    summary = json.load(fh)
+            ratio, g_rms, v_rms = run_metrics(run_dir, sc, summary)
+            base = {"speed_m_s": V, "altitude_m": h, "status": summary["status"],
+                    "false_alarms": len(summary["false_alarms"]), "max_residual_ratio": ratio,
+                    "gamma_rms_error_rad": g_rms, "speed_rms_error_m_s": v_rms,
+                    "run_dir": os.path.relpath(run_dir, out_dir)}
+            faults = summary["faults"] or [None]
+            for k, f in enumerate(faults):
+                row = dict(base)
+                if f is None:
+                    row.update(fault="", channel="", kind="", magnitude="", start_s="", detected="", isolated="",
+                               detection_delay_s="")
+                else:
+                    row.update(fault=k, channel=f["channel"], kind=f["kind"], magnitude=f["magnitude"],
+                               start_s=f["start_s"], detected=f["detected"], isolated=f["isolated"],
+                               detection_delay_s="" if f["detection_delay_s"] is None else f["detection_delay_s"])
+                rows.append(row)
+            bar.update()
+    with open(os.path.join(out_dir, "sweep.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    with open(os.path.join(out_dir, "sweep.json"), "w") as fh:
+        json.dump({"scenario": scenario.name, "speeds_m_s": speeds, "altitudes_m": altitudes, "rows": rows},
+                  fh, indent=1)
+    write_heat_maps(rows, speeds, altitudes, out_dir, scenario.name)
+    return rows
+
+
+def _grid_values(rows, speeds, altitudes, value):
+    Z = np.full((len(altitudes), len(speeds)), np.nan)
+    for i, h in enumerate(altitudes):
+        for j, V in enumerate(speeds):
+            sel = [r for r in rows if r["speed_m_s"] == V and r["altitude_m"] == h]
+            if sel:
+                Z[i, j] = value(sel)
+    return Z
+
+
+def write_heat_maps(rows, speeds, altitudes, out_dir, name):
+    """The four heat maps (PNG) over V x h; returns their paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def delay(sel):
+        faults = [r for r in sel if r["channel"]]
+        if not faults:
+            return np.nan
+        if not all(r["detected"] for r in faults):
+            return np.inf
+        return max(float(r["detection_delay_s"]) for r in faults)
+
+    maps = [("sweep_detection_delay.png", "largest detection delay of the faults (s); inf: a fault not detected",
+             [delay], ["detection delay (s)"]),
+            ("sweep_false_alarms.png", "false alarms per run", [lambda s: s[0]["false_alarms"]], ["false alarms"]),
+            ("sweep_residual_ratio.png", "fault-free max |residual| / threshold",
+             [lambda s: s[0]["max_residual_ratio"]], ["ratio"]),
+            ("sweep_tracking_error.png", "tracking RMS errors",
+             [lambda s: s[0]["gamma_rms_error_rad"], lambda s: s[0]["speed_rms_error_m_s"]],
+             ["gamma - gamma_ref RMS (rad)", "V - speed_ref RMS (m/s)"])]
+    paths = []
+    for fname, title, funcs, labels in maps:
+        fig, axes = plt.subplots(1, len(funcs), figsize=(5.5 * len(funcs), 4.2), squeeze=False)
+        for ax, fn, lab in zip(axes[0], funcs, labels):
+            Z = _grid_values(rows, speeds, altitudes, fn)
+            shown = np.where(np.isfinite(Z), Z, np.nan)
+            im = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis")
+            ax.set_xticks(range(len(speeds)), [f"{v:g}" for v in speeds])
+            ax.set_yticks(range(len(altitudes)), [f"{h:g}" for h in altitudes])
+            for i in range(len(altitudes)):
+                for j in range(len(speeds)):
+                    txt = "n/a" if np.isnan(Z[i, j]) else ("MISSED" if np.isinf(Z[i, j]) else f"{Z[i, j]:.3g}")
+                    ax.text(j, i, txt, ha="center", va="center", color="w", fontsize=8)
+            fig.colorbar(im, ax=ax, label=lab)
+            ax.set_xlabel("trim airspeed (m/s)")
+            ax.set_ylabel("trim altitude (m)")
+        fig.suptitle(f"{name}: {title}", fontsize=10)
+        fig.tight_layout()
+        paths.append(os.path.join(out_dir, fname))
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
+
+
+def format_sweep_table(rows):
+    """Plain-text table of the sweep rows."""
+    lines = [f"{'V m/s':>6s} {'h m':>6s} {'fault':22s} {'det':>5s} {'iso':>5s} {'delay s':>8s} {'FA':>3s} "
+             f"{'res/thr':>8s} {'gam RMS':>8s} {'V RMS':>7s}"]
+    for r in rows:
+        f = f"{r['channel']} {r['kind']}" if r["channel"] else "(none)"
+        d = "-" if r["detection_delay_s"] in ("", None) else f"{float(r['detection_delay_s']):.2f}"
+        lines.append(f"{r['speed_m_s']:6g} {r['altitude_m']:6g} {f[:22]:22s} {str(r['detected']):>5s} "
+                     f"{str(r['isolated']):>5s} {d:>8s} {r['false_alarms']:3d} {r['max_residual_ratio']:8.3f} "
+                     f"{r['gamma_rms_error_rad']:8.4f} {r['speed_rms_error_m_s']:7.3f}")
+    return "\n".join(lines)

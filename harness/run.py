@@ -167,7 +167,7 @@ def check_design_region(scenario, paths):
         if region is None:
             continue
         (v0, v1), (h0, h1), label = region
-        where = f"the region the FMUs were designed for is V {v0:g}-{v1:g} m/s, h {h0:g}-{h1:g} m ({label})"
+        where = f"the region the FMUs were designed for ({label}: V {v0:g}-{v1:g} m/s, h {h0:g}-{h1:g} m)"
         if not v0 <= tr.speed <= v1:
             raise ScenarioError(f"trim.speed: {tr.speed:g} m/s is outside {where}")
         if not h0 <= tr.altitude <= h1:

@@ -69,25 +69,29 @@ def test_model_is_affine_in_rho(model):
         assert np.allclose(X(0.5 * (r1 + r2)), 0.5 * (X(r1) + X(r2)), atol=1e-12)
 
 
-def test_derivative_error_against_the_nonlinear_model_is_within_the_frozen_term_bounds(model):
-    """Only two frozen terms: cos(alpha_ref) on thrust and the reference density in alpha' q; bound each."""
+def test_derivative_error_against_the_nonlinear_model_is_within_the_q_derivative_bound(model):
+    """No frozen term left: the healthy model equals the rigid body up to the q-derivative deviation of models.aero;
+    freezing cos(alpha) or the density at the reference (as an earlier version did) would show."""
     c = model.constants
     m, S, cb = c["mass_kg"], c["S_m2"], c["cbar_m"]
-    worst = np.zeros(5)
+    i_cos, i_rho = PARAMETERS.index("cos_alpha"), PARAMETERS.index("air_density")
+    frozen_worst = np.zeros(5)
     for x, de, T in _random_states(model, 400, 3):
-        err = np.abs(model.derivative(x, [de, T, 1.0]) - model.nonlinear_derivative(x, de, T))
+        truth = model.nonlinear_derivative(x, de, T)
+        err = np.abs(model.derivative(x, [de, T, 1.0]) - truth)
         V, a, q, _, h = x
-        bound_V = abs(T) * abs(math.cos(a) - math.cos(c["alpha_ref_rad"])) / m
-        bound_a = S * cb * c["CLq"] / (4 * m) * abs(density(h) - c["density_ref_kg_m3"]) * abs(q)
         # the q-derivatives of models.aero are PCHIP samples of CLq sin/cos: their deviation from the
-        # assumed exact form (measured at build time) adds a small term
+        # assumed exact form (measured at build time on 60 alpha points, so the sup between them may exceed
+        # it slightly: 10 % margin) adds a small term
         qbar = 0.5 * density(h) * V * V
-        dev = c["qhat_derivative_deviation"] * qbar * S / m * cb / (2 * V) * abs(q)
-        assert err[0] <= bound_V + dev + 1e-12
-        assert err[1] <= bound_a + dev / V + 1e-12
+        dev = 1.1 * c["qhat_derivative_deviation"] * qbar * S / m * cb / (2 * V) * abs(q)
+        assert err[0] <= dev + 1e-12
+        assert err[1] <= dev / V + 1e-12
         assert np.all(err[2:] <= 1e-10)
-        worst = np.maximum(worst, err)
-    assert worst[0] > 1e-3        # the cos(alpha_ref) approximation is visible: the check has teeth
+        rho = model.rho(x)
+        rho[i_cos], rho[i_rho] = math.cos(c["alpha_ref_rad"]), c["density_ref_kg_m3"]
+        frozen_worst = np.maximum(frozen_worst, np.abs(model.derivative(x, [de, T, 1.0], rho=rho) - truth))
+    assert frozen_worst[0] > 1e-3 and frozen_worst[1] > 1e-5    # the check has teeth
     report = approximation_report(model, n_samples=300)
     assert report["derivative_max_abs_error"][0] < 0.1 and report["derivative_max_abs_error"][1] < 3e-3
 

@@ -171,7 +171,7 @@ def test_scheduling_equals_the_full_aerodynamic_matrix_to_the_bit(faser_data):
         gamma, k = theta - alpha, 0.7 / 13.5
         expected = [k * qbar * cxo - GRAVITY * math.sin(gamma), qbar * cxd, math.sin(alpha) / V,
                     k * qbar / V * czo + GRAVITY * math.cos(gamma) / V, qbar / V * czd, qbar / V,
-                    qbar * cmo, qbar * cmd, V * math.sin(gamma)]
+                    qbar * cmo, qbar * cmd, V * math.sin(gamma), math.cos(alpha), density(h)]
         assert sched.values(V, alpha, theta, h) == expected
         assert sched(V, alpha, theta, h).tolist() == expected
     with pytest.raises(FDIModelError, match="V > 0"):

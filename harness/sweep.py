@@ -188,7 +188,7 @@ def write_heat_maps(rows, speeds, altitudes, out_dir, name):
             return np.inf
         return max(float(r["detection_delay_s"]) for r in faults)
 
-    maps = [("sweep_detection_delay.png", "largest detection delay of the faults (s); inf: a fault not detected",
+    maps = [("sweep_detection_delay.png", "largest detection delay (s); MISSED: a fault not detected",
              [delay], ["detection delay (s)"]),
             ("sweep_false_alarms.png", "false alarms per run", [lambda s: s[0]["false_alarms"]], ["false alarms"]),
             ("sweep_residual_ratio.png", "fault-free max |residual| / threshold",

@@ -163,7 +163,7 @@ def test_sweep_writes_rows_and_heat_maps(tmp_path):
     from tests.fmu_test_support import built_fmus
     from dataclasses import replace
     sc = load_scenario(os.path.join(REPO, "harness", "scenarios", "envelope_faults.toml"))
-    sc = replace(sc, stop_time=60.0, faults=sc.faults[:2], commands=sc.commands[:1])
+    sc = replace(sc, stop_time=85.0, faults=sc.faults[:2], commands=sc.commands[:1])
     rows = run_sweep(sc, [16.0, 33.0], [3000.0], str(tmp_path), fmu_dir=built_fmus(), progress=False, log=None)
     assert len(rows) == 4
     for r in rows:

@@ -76,7 +76,14 @@ def test_cli_impossible_trim_and_unknown_key_exit_nonzero_with_one_line(tmp_path
     proc = _cli("run", str(bad), "-o", str(tmp_path / "out"), "--fmus", fmu_dir)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "trim.speed" in lines[0] and "lift" in lines[0]
+    # 3 m/s lies outside the FDI bank's design region, which is checked before the trim
+    assert len(lines) == 1 and "trim.speed: 3 m/s is outside the region the FMUs were designed for" in lines[0]
+    # inside the region, a trim the propeller cannot hold (0.1 rad climb at 34 m/s, sea level)
+    bad.write_text(open(os.path.join(SCENARIOS, "nominal.toml")).read().replace("speed = 25.0", "speed = 34.0")
+                   .replace("altitude = 100.0", "altitude = 0.0\ngamma = 0.1"))
+    proc = _cli("run", str(bad), "-o", str(tmp_path / "out"), "--fmus", fmu_dir)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "trim." in lines[0] and "full throttle" in lines[0]
     bad.write_text(open(os.path.join(SCENARIOS, "nominal.toml")).read() + "\nwind = 3.0\n")
     proc = _cli("run", str(bad), "-o", str(tmp_path / "out"), "--fmus", fmu_dir)
     assert proc.returncode == 2 and "wind: unknown key" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1

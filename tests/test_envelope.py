@@ -119,6 +119,12 @@ def test_integrators_initialise_to_the_trim_commands(artifact):
     m = {"gamma_ref": 0.01, "speed_ref": 22.0, "V": 22.3, "alpha": 0.1, "q": 0.0, "theta": 0.11, "h": 800.0,
          "throttle": 0.5}
     assert np.allclose(c.output(m), (9.5, -0.08), atol=1e-12)
+    # the inlined per-step law equals u = u_t - K(V, h) [e; xi] from trim() and gain()
+    xi = (0.3, -0.2)
+    a_t, th_t, de_t, T_t = s.trim(21.0, 800.0, 0.02)
+    e = np.array([22.3 - 21.0, 0.1 - a_t, 0.05, 0.11 - th_t, *xi])
+    assert np.allclose(s.commands(xi, 0.02, 21.0, 22.3, 0.1, 0.05, 0.11, 800.0),
+                       np.array([T_t, de_t]) - s.gain(22.3, 800.0) @ e, rtol=1e-13, atol=1e-13)
     c.step(m, 0.01)
     assert c.xi is not None and len(c.filters) == 4
 

@@ -113,6 +113,7 @@ class EnvelopeSchedule:
         self._sV, self._sh = self.speeds.tolist(), self.altitudes.tolist()
         self._Kflat = self.K.reshape(nV, nh, 12).tolist()
         self._a0, self._de0, self._T0 = self.alpha0.tolist(), self.elevator0.tolist(), self.thrust0.tolist()
+        self._trim3 = [[(self._a0[i][j], self._de0[i][j], self._T0[i][j]) for j in range(nh)] for i in range(nV)]
         pf = artifact.get("prefilter_s", {"gamma": 0.0, "speed": 0.0})
         self.prefilter = (float(pf["gamma"]), float(pf["speed"]))
 
@@ -150,12 +151,32 @@ class EnvelopeSchedule:
         return not (v0 <= V <= v1 and h0 <= h <= h1)
 
     def commands(self, xi, gamma_ref, speed_ref, V, alpha, q, theta, h):
-        """(thrust_cmd N, elevator_cmd rad) for integrator state xi (2,) and the (filtered) references."""
-        a_t, th_t, de_t, T_t = self.trim(speed_ref, h, gamma_ref)
-        k = self.gain_values(V, h)
-        x = (V - speed_ref, alpha - a_t, q, theta - th_t, xi[0], xi[1])
-        uT = k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3] + k[4] * x[4] + k[5] * x[5]
-        ue = k[6] * x[0] + k[7] * x[1] + k[8] * x[2] + k[9] * x[3] + k[10] * x[4] + k[11] * x[5]
+        """(thrust_cmd N, elevator_cmd rad) for integrator state xi (2,) and the (filtered) references.
+
+        The same numbers as :meth:`trim` and :meth:`gain_values` (the same operations, inlined: this is
+        the FMU's per-step work).
+        """
+        j, e = _bilinear_weights(self._sh, h)
+        e1 = 1.0 - e
+        i, f = _bilinear_weights(self._sV, speed_ref)
+        f1 = 1.0 - f
+        w0, w1, w2, w3 = f1 * e1, f * e1, f1 * e, f * e
+        p0, p1, p2, p3 = self._trim3[i][j], self._trim3[i + 1][j], self._trim3[i][j + 1], self._trim3[i + 1][j + 1]
+        a_t = w0 * p0[0] + w1 * p1[0] + w2 * p2[0] + w3 * p3[0]
+        de_t = w0 * p0[1] + w1 * p1[1] + w2 * p2[1] + w3 * p3[1]
+        T_t = w0 * p0[2] + w1 * p1[2] + w2 * p2[2] + w3 * p3[2] + self.mass * self.g * math.sin(gamma_ref)
+        i, f = _bilinear_weights(self._sV, V)
+        f1 = 1.0 - f
+        w0, w1, w2, w3 = f1 * e1, f * e1, f1 * e, f * e
+        K = self._Kflat
+        k0, k1, k2, k3 = K[i][j], K[i + 1][j], K[i][j + 1], K[i + 1][j + 1]
+        x = (V - speed_ref, alpha - a_t, q, theta - (a_t + gamma_ref), xi[0], xi[1])
+        uT = ue = 0.0
+        for n in range(6):
+            xn = x[n]
+            uT += (w0 * k0[n] + w1 * k1[n] + w2 * k2[n] + w3 * k3[n]) * xn
+            m = n + 6
+            ue += (w0 * k0[m] + w1 * k1[m] + w2 * k2[m] + w3 * k3[m]) * xn
         return T_t - uT, de_t - ue
 
     def integrator_step(self, xi, gamma_ref, speed_ref, V, alpha, theta, h, throttle, dt):

@@ -24,17 +24,13 @@ step the integrators sit where the commands equal ``trim.thrust`` and
 ``trim.elevator`` at the current inputs and the prefilter at the
 references, so a loop started at a trim starts at rest whatever the trim.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
-
 import numpy as np
 
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 from design.control.envelope_schedule import INPUTS, OUTPUTS, EnvelopeController, EnvelopeSchedule
 
 
-class EnvelopeControllerFmu(Fmi2Slave):
+class EnvelopeControllerFmu(ProjectSlave):
     """Envelope-wide LQI tracking controller (pythonfmu slave)."""
 
     description = ("Envelope-wide gamma/speed tracking controller: LQI state feedback with integral action, "

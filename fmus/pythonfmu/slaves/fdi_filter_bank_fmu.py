@@ -74,10 +74,13 @@ from models.plant import OUTPUT_NAMES as PLANT_OUTPUTS, SURFACES
 
 #: Default alarm thresholds (rad for the elevator residual, N for thrust), measured, not designed,
 #: for the bank that ``python -m fmus build`` designs (``python -m design fdi ... --decay-rate 1.0``,
-#: filter poles at about -1 1/s). Over the nominal library scenario (120 s, flight-path square wave
-#: of 0.05 rad) the largest |residual| was 1.6e-5 rad and 0.016 N; during an elevator loss of
-#: effectiveness the thrust residual leaks up to 0.052 N. The elevator threshold is 60 times its
-#: nominal peak; the thrust one 30 times its nominal peak and 10 times the leak; the smallest fault
+#: filter poles at about -1 1/s), at 25 m/s, 100 m. Over the nominal library scenario (120 s,
+#: flight-path square wave of 0.05 rad) the largest |residual| is 3.1e-5 rad and 0.0044 N (the bank
+#: over the whole region with the exact healthy model; 1.6e-5 rad and 0.016 N for the earlier bank over
+#: V 18-32 m/s, h 0-500 m); during the elevator loss of effectiveness of the library the thrust residual
+#: leaks up to 0.041 N. The elevator threshold is 30 times its nominal peak; the thrust one 100 times
+#: its nominal peak and 12 times the leak. At low speed the leak grows (0.9 N at 16 m/s, 3000 m): the
+#: envelope sweep scenario (harness/scenarios/envelope_faults.toml) sets 2e-3 rad and 1.2 N. The smallest fault
 #: peaks of the library are far above both (elevator bias 0.02 rad, thrust loss of effectiveness 0.5:
 #: 15 N). A bank designed otherwise (e.g. decay rate 0: poles near -5e-4 1/s, residuals 100 times
 #: smaller and slower) needs other thresholds: set them in the scenario's [fdi] table.

@@ -236,12 +236,13 @@ def run_envelope_command(args):
         raise EnvelopeDesignError(f"aircraft: {str(err).splitlines()[0]}") from None
     stream = None if args.quiet else sys.stderr
     nV, nh = len(DEFAULT_SPEEDS), len(DEFAULT_ALTITUDES)
+    t0 = time.perf_counter()
     with ProgressBar(nV * nh, "envelope controller: LQI designs", stream=stream) as bar:
         art = design_envelope_controller(rb, progress=bar)
+    design_time = time.perf_counter() - t0      # printed, not stored: the artifact is reproducible
     sched = EnvelopeSchedule(art)
     (v0, v1), (h0, h1) = art["region"]["speed_m_s"], art["region"]["altitude_m"]
     cv, ch = args.check_grid
-    t0 = time.perf_counter()
     with ProgressBar(cv * ch, "frozen eigenvalues", stream=stream) as bar:
         fr = frozen_eigenvalues(rb, art, np.linspace(v0, v1, cv), np.linspace(h0, h1, ch), progress=bar)
     worst = float(fr["max_real"].max())
@@ -250,8 +251,7 @@ def run_envelope_command(args):
         raise EnvelopeDesignError(f"frozen closed loop: eigenvalue real part {worst:.4g} 1/s at "
                                   f"{fr['speed_m_s'][i]:g} m/s, {fr['altitude_m'][j]:g} m (needs < -{MIN_DECAY})")
     art["checks"]["frozen_grid"] = {"speeds": cv, "altitudes": ch, "max_real_eigenvalue": worst,
-                                    "min_damping": float(fr["min_damping"].min()),
-                                    "time_s": time.perf_counter() - t0}
+                                    "min_damping": float(fr["min_damping"].min())}
     rows = []
     if not args.no_steps:
         with ProgressBar(len(STEP_SPEEDS) * len(STEP_ALTITUDES), "nonlinear step table", stream=stream) as bar:
@@ -262,7 +262,7 @@ def run_envelope_command(args):
         json.dump(art, fh, indent=1)
     plots = plot_envelope_checks(fr, rows, args.plot_dir) if rows else []
     if not args.quiet:
-        print(f"envelope controller: {nV} x {nh} LQI designs in {art['design_time_s']:.2f} s; frozen closed loop on "
+        print(f"envelope controller: {nV} x {nh} LQI designs in {design_time:.2f} s; frozen closed loop on "
               f"{cv} x {ch} points: max Re(eig) {worst:.4f} 1/s, min damping {fr['min_damping'].min():.3f}")
         if rows:
             print(f"{'V m/s':>6s} {'h m':>6s} {'gamma step':>10s} {'settle s':>8s} {'ovs %':>6s} "

@@ -34,7 +34,6 @@ full throttle"):
 Everything is SI (m/s, rad, rad/s, N, m, s).
 """
 import math
-import time
 
 import numpy as np
 
@@ -159,7 +158,6 @@ def design_envelope_controller(rigid_body, speeds=DEFAULT_SPEEDS, altitudes=DEFA
     -------
     dict, the artifact (JSON-ready)
     """
-    t0 = time.perf_counter()
     speeds = [float(v) for v in speeds]
     altitudes = [float(h) for h in altitudes]
     for name, grid in (("speeds", speeds), ("altitudes", altitudes)):
@@ -208,7 +206,6 @@ def design_envelope_controller(rigid_body, speeds=DEFAULT_SPEEDS, altitudes=DEFA
                       "throttle_max": propulsion.throttle_max, "throttle_cut_in": propulsion.throttle_cut_in},
         "weights": W,
         "checks": {"grid_points_max_real_eigenvalue": worst, "min_decay_required": MIN_DECAY},
-        "design_time_s": time.perf_counter() - t0,
     }
 
 

@@ -112,7 +112,8 @@ def build_parser():
     p.add_argument("scenario", help="scenario TOML file (its trim is replaced at each grid point)")
     p.add_argument("--speeds", type=float, nargs="+", required=True, help="trim airspeeds, m/s")
     p.add_argument("--altitudes", type=float, nargs="+", required=True, help="trim altitudes, m")
-    p.add_argument("-o", "--output", required=True, help="output folder (one run directory per trim inside)")
+    p.add_argument("-o", "--output", type=output_dir, required=True,
+                   help="output folder (one run directory per trim inside)")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

@@ -214,13 +214,16 @@ def add_envelope_parser(subparsers):
     p = subparsers.add_parser("envelope-controller",
                               help="envelope-wide gamma/speed tracking controller (LQI gains on a V x h grid) -> JSON")
     p.add_argument("--aircraft", default="faser", help="aircraft name or data JSON path (default faser)")
-    p.add_argument("-o", "--output", default=os.path.join("build", "design", "envelope_controller.json"),
+    from design.common.output_paths import output_dir, output_file
+    p.add_argument("-o", "--output", type=output_file,
+                   default=os.path.join("build", "design", "envelope_controller.json"),
                    help="artifact path (default build/design/envelope_controller.json)")
     p.add_argument("--check-grid", type=_grid, default=(4 * (len(DEFAULT_SPEEDS) - 1) + 1,
                                                          4 * (len(DEFAULT_ALTITUDES) - 1) + 1),
                    help="dense frozen-eigenvalue grid NVxNH over the region (default: every quarter design cell)")
     p.add_argument("--no-steps", action="store_true", help="skip the nonlinear step table (20 trims, ~30 s)")
-    p.add_argument("--plot-dir", default=os.path.join("build", "plots", "envelope"), help="plot folder")
+    p.add_argument("--plot-dir", type=output_dir, default=os.path.join("build", "plots", "envelope"),
+                   help="plot folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(func=run_envelope_command)
     return p

@@ -15,23 +15,11 @@ import os
 import sys
 
 from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, ensure_artifacts,
-                             spec_by_key)
+                             spec_by_key, specs_for_aircraft)
 from fmus.packaging import sha256_of, validate
 from fmus.pythonfmu.build import build_fmu
 
 
-
-
-def _check_aircraft(aircraft):
-    """FmuBuildError unless the slaves can carry the aircraft: they name FASER's seven channels."""
-    from models.aircraft_data import load_aircraft
-    from models.plant import SURFACES
-    data = load_aircraft(aircraft)
-    if tuple(data.surfaces) != SURFACES:
-        raise FmuBuildError(
-            f"aircraft: {data.name} has the surfaces {', '.join(data.surfaces)}; the FMU slaves carry FASER's "
-            f"({', '.join(SURFACES)}), so its FMUs cannot be built yet (the 747 closed loop runs in Python: "
-            "python -m design fdi-sim --aircraft b747)")
 
 
 def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, only=None, aircraft="faser",
@@ -41,14 +29,31 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     Returns
     -------
     dict, the build manifest also written to ``out_dir/build_manifest.json``:
-    ``fmus`` {key: {file, model_identifier, sha256, artifacts}}
+    ``fmus`` {key: {file, model_identifier, sha256, artifacts}}, ``skipped`` {key: why} (FMUs the
+    aircraft cannot have, :func:`fmus.components.specs_for_aircraft`)
+
+    Raises
+    ------
+    FmuBuildError
+        A key of ``only`` the aircraft cannot have, or a failed step (one line).
     """
     from design.common.progress import ProgressBar
-    _check_aircraft(aircraft)
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
+    specs, skipped = specs_for_aircraft(specs, aircraft)
+    if only and skipped:
+        key, why = next(iter(skipped.items()))
+        raise FmuBuildError(f"only: no {key} FMU for {aircraft}: {why}")
+    for key, why in skipped.items():
+        if log is not None:
+            log.write(f"fmus build: {key} skipped: {why}\n")
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
     manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "fmus": {}}
+    if skipped:
+        manifest["skipped"] = skipped
     old = _read_manifest(out_dir)
+    if old and old.get("aircraft", aircraft) != aircraft:
+        raise FmuBuildError(f"output: {out_dir} holds the FMUs of {old['aircraft']}, not {aircraft}; "
+                            "give another folder (-o)")
     with ProgressBar(len(specs), "building FMUs", stream=log) as bar:
         for spec in specs:
             path = build_fmu(spec, out_dir, artifact_paths, aircraft, substeps)

@@ -24,7 +24,8 @@ class FmuBuildError(ValueError):
 class DesignStep:
     """A design command that writes one artifact: ``python -m design <args...> -o <artifact>``.
 
-    ``args`` may contain ``{artifacts}`` (the artifacts folder) and ``{aircraft}``.
+    ``args`` may contain ``{artifacts}`` (the artifacts folder), ``{aircraft}``, ``{decay_rate}`` (FDI_DECAY_RATE)
+    and ``{<need>}`` (the path of the artifact ``<need>.json`` it needs).
     """
     artifact: str
     args: tuple
@@ -45,7 +46,10 @@ class FmuSpec:
         the slave's own module is added by fmus.pythonfmu.build.vendored_modules)
     design_modules : tuple of str, modules of the design package the slave imports (paths relative to design/)
         (every FMU carries the union of these over all specs, see vendored_modules)
-    artifacts : tuple of (resource name, artifact file name in the artifacts folder)
+    artifacts : tuple of (resource name, artifact file name in the artifacts folder; for an aircraft other
+        than FASER the file is ``<aircraft>_<name>``, see :func:`artifact_file`)
+    needs_surfaces : tuple of str, surfaces the slave names (an aircraft without them gets no such FMU,
+        see :func:`specs_for_aircraft`)
     """
     key: str
     script: str
@@ -55,6 +59,7 @@ class FmuSpec:
     artifacts: tuple = ()
     description: str = ""
     extra: dict = field(default_factory=dict)
+    needs_surfaces: tuple = ()
 
 
 DESIGN_STEPS = {
@@ -63,9 +68,14 @@ DESIGN_STEPS = {
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
     # take minutes to build up and to decay); the FDI FMU's default thresholds were measured for it
-    "fdi_filters.json": DesignStep("fdi_filters.json", ("fdi", "{artifacts}/fdi_model.json", "--decay-rate", "1.0",
+    "fdi_filters.json": DesignStep("fdi_filters.json", ("fdi", "{fdi_model}", "--decay-rate", "{decay_rate}",
                                                         "--quiet"), needs=("fdi_model.json",)),
 }
+
+#: Decay rate (1/s) of the FDI filter bank ``fmus build`` designs, per aircraft (default 1.0). FASER: poles
+#: near -1 1/s, for which the FDI FMU's default thresholds were measured; the 747: 0.5 1/s, the rate of its
+#: Python closed loop (``python -m design fdi-sim --aircraft b747``), whose residuals the scenarios' thresholds fit.
+FDI_DECAY_RATE = {"faser": 1.0, "b747": 0.5}
 
 FMU_SPECS = (
     FmuSpec("aircraft", "aircraft_fmu.py", "AircraftFmu",
@@ -80,13 +90,35 @@ FMU_SPECS = (
     FmuSpec("gain_scheduled_controller", "gain_scheduled_controller_fmu.py", "GainScheduledControllerFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/gain_schedule.py"),
             artifacts=(("polytopic.json", "polytopic.json"),),
-            description="gain-scheduled (GS-dsc) state feedback of the polytopic design"),
+            description="gain-scheduled (GS-dsc) state feedback of the polytopic design",
+            needs_surfaces=("right_aileron", "left_aileron", "rudder")),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
-            design_modules=("fdi/filter_bank.py", "fdi/model.py", "common/json_files.py"),
+            design_modules=("fdi/filter_bank.py", "fdi/model.py", "fdi/stabilizer_lpv.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
 )
+
+
+def artifact_file(name, aircraft="faser"):
+    """File name of a design artifact in the artifacts folder: ``name`` for FASER, ``<aircraft>_<name>`` else."""
+    return name if aircraft == "faser" else f"{aircraft}_{name}"
+
+
+def specs_for_aircraft(specs, aircraft="faser"):
+    """(specs the aircraft can have, {key: why skipped}): a spec whose ``needs_surfaces`` the aircraft lacks
+    is skipped (the gain-scheduled regulator commands FASER's aileron pair and single rudder)."""
+    from models.aircraft_data import load_aircraft
+    surfaces = load_aircraft(aircraft).surfaces
+    kept, skipped = [], {}
+    for spec in specs:
+        missing = [s for s in spec.needs_surfaces if s not in surfaces]
+        if missing:
+            skipped[spec.key] = (f"{aircraft} has no {', '.join(missing)} (its surfaces: {', '.join(surfaces)}); "
+                                 f"the slave commands {', '.join(spec.needs_surfaces)}")
+        else:
+            kept.append(spec)
+    return kept, skipped
 
 
 def spec_by_key(key):
@@ -98,7 +130,9 @@ def spec_by_key(key):
 
 # ---------------------------------------------------------------------- design artifacts
 def ensure_artifacts(specs, artifacts_dir, aircraft="faser", log=sys.stderr):
-    """Run the design steps whose artifacts are missing; return {artifact name: path}."""
+    """Run the design steps whose artifacts are missing; return {artifact name: path}.
+
+    The path of artifact ``name`` is ``artifacts_dir/artifact_file(name, aircraft)``."""
     needed = []
     for spec in specs:
         for _, name in spec.artifacts:
@@ -113,7 +147,7 @@ def ensure_artifacts(specs, artifacts_dir, aircraft="faser", log=sys.stderr):
 def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     if name in paths:
         return
-    path = os.path.join(artifacts_dir, name)
+    path = os.path.join(artifacts_dir, artifact_file(name, aircraft))
     step = DESIGN_STEPS.get(name)
     if step is not None:
         for dep in step.needs:
@@ -121,7 +155,10 @@ def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     if not os.path.isfile(path):
         if step is None:
             raise FmuBuildError(f"artifact {name}: missing in {artifacts_dir} and no design step writes it")
-        args = [a.format(artifacts=artifacts_dir, aircraft=aircraft) for a in step.args]
+        fields = {"artifacts": artifacts_dir, "aircraft": aircraft,
+                  "decay_rate": repr(FDI_DECAY_RATE.get(aircraft, 1.0))}
+        fields.update({dep.removesuffix(".json"): paths[dep] for dep in step.needs})   # {fdi_model}: its path
+        args = [a.format(**fields) if "{" in a else a for a in step.args]
         cmd = [sys.executable, "-m", "design", *args, "-o", path]
         if log is not None:
             log.write(f"fmus build: {name} missing, running: python -m design {' '.join(args)} -o {path}\n")
@@ -135,25 +172,57 @@ def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     paths[name] = path
 
 
+def operating_choices(data):
+    """(default trim condition {speed, altitude, gamma}, held surfaces {name: rad} or None, extra aircraft
+    outputs) of an aircraft, from its data file's ``controller`` block (FASER has none: DEFAULT_TRIM).
+
+    ``reference`` gives the default trim (the controller's design point), ``held`` the surfaces held in the
+    trim (the 747: the elevator at 0.0348 rad, the stabiliser trims), ``acceleration`` adds the aircraft
+    output ``Vdot_g`` (the controller's fifth measurement).
+    """
+    block = (getattr(data, "raw", None) or {}).get("controller") or {}
+    ref = block.get("reference") or {}
+    cond = dict(DEFAULT_TRIM)
+    if "speed_m_s" in ref:
+        cond["speed"] = float(ref["speed_m_s"])
+    if "altitude_m" in ref:
+        cond["altitude"] = float(ref["altitude_m"])
+    held = dict(block["held"]) if block.get("held") else None
+    extra = ["Vdot_g"] if block.get("acceleration") else []
+    return cond, held, extra
+
+
 def aircraft_config(aircraft="faser", trim_condition=None, substeps=1):
-    """The aircraft FMU's ``artifacts/aircraft.json``: data name, default initial state (trim), substeps."""
+    """The aircraft FMU's ``artifacts/aircraft.json``: data name, default initial state (trim), substeps,
+    extra outputs (see :func:`operating_choices`)."""
     from design.flight.trim import trim
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     from models.rigid_body import RigidBodyModel
-    cond = dict(DEFAULT_TRIM, **(trim_condition or {}))
     data = load_aircraft(aircraft)
-    point = trim(RigidBodyModel(data), cond["speed"], cond["altitude"], cond["gamma"])
+    default, held, extra = operating_choices(data)
+    cond = dict(default, **(trim_condition or {}))
+    point = trim(RigidBodyModel(data), cond["speed"], cond["altitude"], cond["gamma"], held=held)
     x0 = initial_state_from_trim(AircraftPlant(data), point)
-    return {"format": "aircraft-fmu-config", "version": 1, "aircraft": aircraft,
-            "trim": point.as_dict(), "initial_state": x0.tolist(), "substeps": int(substeps)}
+    config = {"format": "aircraft-fmu-config", "version": 1, "aircraft": aircraft,
+              "trim": point.as_dict(), "initial_state": x0.tolist(), "substeps": int(substeps)}
+    if extra:
+        config["extra_outputs"] = extra
+    return config
+
+
+def channels_config(aircraft="faser"):
+    """The fault injector's ``artifacts/channels.json``: the aircraft's fault channels in models.faults order."""
+    from models.aircraft_data import load_aircraft
+    data = load_aircraft(aircraft)
+    return {"format": "fault-channels", "version": 1, "aircraft": aircraft,
+            "channels": ["thrust"] + list(data.surfaces)}
 
 
 def initial_state_from_trim(plant, point):
     """Plant state (19,) at a TrimPoint: rigid-body trim, actuators at the trim deflections, engine at trim thrust."""
-    from models.plant import SURFACES
     from models.rigid_body import STATE_NAMES as RIGID
     values = {name: float(point.x[i]) for i, name in enumerate(RIGID)}
-    values.update({s: float(point.u[1 + k]) for k, s in enumerate(SURFACES)})
+    values.update({s: float(point.u[1 + k]) for k, s in enumerate(plant.surfaces)})
     values["thrust"] = float(point.u[0])
     return plant.initial_state(values)

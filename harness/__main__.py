@@ -27,11 +27,13 @@ def cmd_run(args):
 def cmd_check(args):
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import default_fmu_dir, fdi_thresholds, locate_fmus, trim_scenario
     from harness.scenario import load_scenario
     from harness.wiring import check_wiring
     scenario = load_scenario(args.scenario)
     _, _, initial, hold, trim_outputs = trim_scenario(scenario)
+    if args.fmus is None:
+        args.fmus = default_fmu_dir(scenario.aircraft)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
     inst = {"hinf": "controller", "gain_scheduled": "controller"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
@@ -88,13 +90,14 @@ def build_parser():
     p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
-    p.add_argument("--fmus", default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR}; "
-                                                           "missing FMUs are built there)")
+    p.add_argument("--fmus", default=None, help=f"FMU folder (default {DEFAULT_FMU_DIR} for FASER, "
+                                                f"{DEFAULT_FMU_DIR}_<aircraft> for another aircraft; "
+                                                "missing FMUs are built there)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("check", help="check a scenario and its wiring without running it")
     p.add_argument("scenario")
-    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("--fmus", default=None, help="FMU folder (default: as for run)")
     p.set_defaults(func=cmd_check)
     p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")

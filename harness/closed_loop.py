@@ -10,7 +10,8 @@ Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
 Connections:
 
 * ``faults.<ch>.<field>`` -> ``aircraft.fault.<ch>.<field>`` for the seven
-  channels and the fields effectiveness, stuck, bias, additive;
+  channels the injector has (thrust and the aircraft's six surfaces) and the
+  fields effectiveness, stuck, bias, additive;
 * controller input ``X_ref`` <- the master's reference ``X_ref`` (trim value
   of X plus the scenario's commands); every other controller input ``X`` <-
   ``aircraft.X``; controller outputs -> the aircraft commands of the same
@@ -31,7 +32,7 @@ import math
 import os
 
 from harness.wiring import Connection, Port, Wiring, WiringError
-from models.faults import CHANNELS, FAULT_KINDS
+from models.faults import FAULT_KINDS
 
 FMU_FILES = {
     "aircraft": "AircraftFmu.fmu",
@@ -48,7 +49,7 @@ def fault_slot_parameters(faults):
     """FaultInjectorFmu slot parameters {variable: value} for a list of FaultSpec (at most 4)."""
     params = {}
     for k, f in enumerate(faults, start=1):
-        params[f"fault{k}.channel"] = CHANNELS.index(f.channel) + 1
+        params[f"fault{k}.channel"] = f.index + 1
         params[f"fault{k}.kind"] = FAULT_KINDS.index(f.kind) + 1
         params[f"fault{k}.start"] = f.start
         params[f"fault{k}.stop"] = f.stop if math.isfinite(f.stop) else NEVER
@@ -130,7 +131,8 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         return [n for n, v in names[inst].items() if v.causality == "input"]
 
     w = Wiring(fmus=fmus)
-    for ch in CHANNELS:
+    channels = [n.removesuffix(".active") for n in outputs("faults") if n.endswith(".active")]   # the aircraft's
+    for ch in channels:
         for f in FAULT_FIELDS:
             w.connections.append(Connection(Port("faults", f"{ch}.{f}"), Port("aircraft", f"fault.{ch}.{f}")))
     aircraft_out = outputs("aircraft")
@@ -182,7 +184,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     if "controller" in fmus:
         w.logs += [(n, Port("controller", n)) for n in inputs("controller") if n.endswith("_ref")]
         w.logs += [(n, Port("controller", n)) for n in outputs("controller")]
-    w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in CHANNELS]
+    w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in channels]
     if "fdi" in fmus:
         w.logs += [(n, Port("fdi", n)) for n in outputs("fdi")]
     return w

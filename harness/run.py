@@ -12,6 +12,7 @@ writes all three with what it logged, and raises :class:`RunFailed`.
 """
 import atexit
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -62,17 +63,19 @@ class RunFailed(RuntimeError):
 def trim_scenario(scenario):
     """(AircraftPlant, TrimPoint, initial state dict, hold-command dict, measured outputs at trim)."""
     from design.flight.trim import TrimError, trim
-    from fmus.components import initial_state_from_trim
+    from fmus.components import initial_state_from_trim, operating_choices
     from models.aircraft_data import load_aircraft
-    from models.plant import COMMAND_NAMES, STATE_NAMES, AircraftPlant
+    from models.atmosphere import G0
+    from models.plant import AircraftPlant
     from models.rigid_body import RigidBodyModel
     try:
         data = load_aircraft(scenario.aircraft)
     except ValueError as err:
         raise ScenarioError(f"aircraft: {str(err).split(': ', 1)[-1]}") from None
     tr = scenario.trim
+    _, held, extra = operating_choices(data)     # surfaces held in trim (the 747's elevator), Vdot_g
     try:
-        point = trim(RigidBodyModel(data), tr.speed, tr.altitude, tr.gamma)
+        point = trim(RigidBodyModel(data), tr.speed, tr.altitude, tr.gamma, held=held)
     except (TrimError, ValueError) as err:
         text = str(err)
         key = text.split(":")[0]
@@ -80,9 +83,12 @@ def trim_scenario(scenario):
         raise ScenarioError(f"trim.{key}: {text}") from None
     plant = AircraftPlant(data)
     x0 = initial_state_from_trim(plant, point)
-    initial = {name: float(x0[i]) for i, name in enumerate(STATE_NAMES)}
-    hold = dict(zip(COMMAND_NAMES, (float(v) for v in plant.hold_commands(x0))))
-    return plant, point, initial, hold, plant.outputs(x0)
+    initial = {name: float(x0[i]) for i, name in enumerate(plant.state_names)}
+    hold = dict(zip(plant.command_names, (float(v) for v in plant.hold_commands(x0))))
+    outputs = plant.outputs(x0)
+    if "Vdot_g" in extra:       # the aircraft FMU's extra output, as it computes it
+        outputs["Vdot_g"] = float(plant.derivatives(x0, plant.hold_commands(x0))[0]) / G0
+    return plant, point, initial, hold, outputs
 
 
 def reference_function(scenario, trim_outputs):
@@ -98,10 +104,33 @@ def reference_function(scenario, trim_outputs):
     return sources
 
 
+def default_fmu_dir(aircraft):
+    """The FMU folder of an aircraft: ``build/fmus`` for FASER, ``build/fmus_<aircraft>`` otherwise."""
+    return DEFAULT_FMU_DIR if aircraft == "faser" else f"{DEFAULT_FMU_DIR}_{aircraft}"
+
+
+def _check_fmu_aircraft(scenario, fmu_dir):
+    """ScenarioError when the folder's build manifest says its FMUs are another aircraft's."""
+    try:
+        with open(os.path.join(fmu_dir, "build_manifest.json")) as fh:
+            built = json.load(fh).get("aircraft")
+    except (OSError, ValueError):
+        return
+    if built is not None and built != scenario.aircraft:
+        raise ScenarioError(f"aircraft: the FMUs in {fmu_dir} are built for {built}, the scenario flies "
+                            f"{scenario.aircraft} (build them with python -m fmus build --aircraft "
+                            f"{scenario.aircraft} -o DIR and pass --fmus DIR)")
+
+
 def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
-    """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built)."""
+    """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built).
+
+    ``fmu_dir`` None: :func:`default_fmu_dir` of the scenario's aircraft."""
     from fmus.components import FMU_SPECS
     from fmus.build import build_fmus
+    if fmu_dir is None:
+        fmu_dir = default_fmu_dir(scenario.aircraft)
+    _check_fmu_aircraft(scenario, fmu_dir)
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "fdi": "fdi_filter_bank"}
@@ -143,8 +172,10 @@ def fdi_thresholds(md, scenario):
     return params, used
 
 
-def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, build_missing=True, log=sys.stderr):
+def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=True, log=sys.stderr):
     """Run a scenario (path or Scenario) and write its files in ``out_dir``.
+
+    ``fmu_dir`` None: :func:`default_fmu_dir` of the scenario's aircraft.
 
     Returns
     -------
@@ -167,6 +198,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         raise ScenarioError("command: the gain-scheduled state feedback regulates to the trim and follows no "
                             "reference; remove the [[command]] tables or use controller = \"hinf\"")
     plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
+    fmu_dir = default_fmu_dir(scenario.aircraft) if fmu_dir is None else fmu_dir
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",

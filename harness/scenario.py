@@ -22,7 +22,7 @@ Format (SI units; every key is checked, an unknown one is an error)::
     amplitude = 0.05               # rad or m/s
     period = 20.0                  # s, square only (default 20)
     [[fault]]                      # zero to four (the fault injector's slots)
-    channel = "elevator"           # one of models.faults.CHANNELS
+    channel = "elevator"           # thrust or one of the aircraft's surfaces (its data file)
     kind = "loss_of_effectiveness" # or "stuck", "bias", "additive" (constant)
     start = 40.0                   # s
     stop = 70.0                    # s, > start (optional: never)
@@ -88,9 +88,15 @@ class FaultSpec:
     start: float
     stop: float = math.inf
     magnitude: object = None
+    index: int = None        # position of the channel (thrust, then the aircraft's surfaces); None: by name in CHANNELS
+
+    def __post_init__(self):
+        if self.index is None and self.channel in CHANNELS:
+            self.index = CHANNELS.index(self.channel)
 
     def timed_fault(self):
-        return TimedFault(self.channel, self.kind, self.start, self.stop, self.magnitude)
+        """The models.faults.TimedFault (which names channels by position, FASER's names)."""
+        return TimedFault(CHANNELS[self.index], self.kind, self.start, self.stop, self.magnitude)
 
 
 @dataclass
@@ -183,6 +189,15 @@ def _table_list(raw, key):
     return v
 
 
+def aircraft_channels(aircraft):
+    """The fault channels of an aircraft (thrust, then its surfaces from its data file); ScenarioError if unknown."""
+    from models.aircraft_data import load_aircraft
+    try:
+        return ("thrust",) + tuple(load_aircraft(aircraft).surfaces)
+    except ValueError as err:
+        raise ScenarioError(f"aircraft: {str(err).split(': ', 1)[-1]}") from None
+
+
 def parse_scenario(raw, default_name="scenario"):
     """Check a parsed TOML dict -> Scenario (see the module docstring for the keys)."""
     _unknown_keys(raw, TOP_KEYS, "")
@@ -195,6 +210,7 @@ def parse_scenario(raw, default_name="scenario"):
     aircraft = raw.get("aircraft")
     if not isinstance(aircraft, str) or not aircraft:
         raise ScenarioError(f"aircraft: must be an aircraft name, got {aircraft!r}")
+    channels = aircraft_channels(aircraft)
     stop_time = _number(raw, "stop_time", "", positive=True)
     step_size = _number(raw, "step_size", "", positive=True)
     if step_size > stop_time:
@@ -237,7 +253,7 @@ def parse_scenario(raw, default_name="scenario"):
     for i, f in enumerate(fault_tables):
         where = f"fault[{i}]."
         _unknown_keys(f, FAULT_KEYS, where)
-        channel = _choice(f, "channel", CHANNELS, where)
+        channel = _choice(f, "channel", channels, where)
         kind = _choice(f, "kind", FAULT_KINDS, where)
         start = _number(f, "start", where, minimum=0.0)
         stop = _number(f, "stop", where, default=math.inf)
@@ -247,7 +263,7 @@ def parse_scenario(raw, default_name="scenario"):
             magnitude = None
         else:
             magnitude = _number(f, "magnitude", where)
-        spec = FaultSpec(channel, kind, start, stop, magnitude)
+        spec = FaultSpec(channel, kind, start, stop, magnitude, index=channels.index(channel))
         try:
             spec.timed_fault()
         except FaultError as err:

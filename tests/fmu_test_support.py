@@ -14,11 +14,11 @@ ARTIFACTS = os.path.join(REPO, "build", "design")
 
 
 @functools.lru_cache(maxsize=None)
-def built_fmus():
-    """Folder holding every FMU of fmus.build.FMU_SPECS (built once per process)."""
+def built_fmus(aircraft="faser"):
+    """Folder holding every FMU of fmus.build.FMU_SPECS the aircraft can have (built once per process)."""
     from fmus.build import build_fmus
-    out = tempfile.mkdtemp(prefix="test_fmus_")
-    build_fmus(out, ARTIFACTS, log=None)
+    out = tempfile.mkdtemp(prefix=f"test_fmus_{aircraft}_")
+    build_fmus(out, ARTIFACTS, aircraft=aircraft, log=None)
     return out
 
 

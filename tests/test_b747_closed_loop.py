@@ -91,6 +91,7 @@ def test_cli_errors_are_one_line():
     env = dict(os.environ, PYTHONPATH=root)
     for args, word in ((["-m", "design", "fdi-sim", "--aircraft", "b747", "--factor", "0.5"], "factor:"),
                        (["-m", "design", "fdi-sim", "--aircraft", "b747", "--model", "m.json"], "model:"),
-                       (["-m", "fmus", "build", "--aircraft", "b747", "-o", "unused"], "aircraft:")):
+                       (["-m", "fmus", "build", "--aircraft", "b747", "--only", "gain_scheduled_controller",
+                         "-o", "unused"], "only:")):
         res = subprocess.run([sys.executable, *args], cwd=root, env=env, capture_output=True, text=True, timeout=120)
         assert res.returncode == 2 and res.stderr.count("\n") == 1 and word in res.stderr, res.stderr

@@ -974,3 +974,22 @@ def run_fdi_model_command(args):
     print("reference rho (for python -m design fdi --reference-rho): "
           + " ".join(f"{v!r}" for v in d["reference_rho"]))
     print(f"wrote {args.output}" + (f" and {len(files)} plots in {args.plot_dir}" if files else ""))
+
+
+def scheduling_from_block(block, aero=None):
+    """The scheduling function of a model file's ``scheduling`` block, by its ``evaluator``.
+
+    ``design.fdi.model:SchedulingFunction.from_block`` (FASER's control-affine model, the default when the
+    block names none) or ``design.fdi.stabilizer_lpv:StabilizerScheduling.from_block`` (an aircraft with a
+    trimming stabiliser, the 747). The result has ``values(V, alpha, theta, h)`` -> list of floats.
+    ``aero``: the aerodynamic model of the aircraft the block names, when the caller has it.
+    """
+    evaluator = block.get("evaluator", "design.fdi.model:SchedulingFunction.from_block")
+    if evaluator == "design.fdi.model:SchedulingFunction.from_block":
+        return SchedulingFunction.from_block(block, aero=aero)
+    if evaluator == "design.fdi.stabilizer_lpv:StabilizerScheduling.from_block":
+        from design.fdi.stabilizer_lpv import StabilizerScheduling
+        return StabilizerScheduling.from_block(block, aero=aero)
+    raise FDIModelError(f"scheduling.evaluator: unknown {evaluator!r}; known: "
+                        "design.fdi.model:SchedulingFunction.from_block, "
+                        "design.fdi.stabilizer_lpv:StabilizerScheduling.from_block")

@@ -78,6 +78,55 @@ class StabilizerLPVError(ValueError):
     """The aircraft or a request does not fit this model; the message names it."""
 
 
+class StabilizerScheduling:
+    """rho(V, alpha, theta, h): the nine scheduling parameters of :data:`PARAMETERS` from measured signals.
+
+    Parameters
+    ----------
+    aero : the ``derivative-table`` aerodynamic model (:mod:`models.derivative_aero`)
+    xi : float, rad, the thrust inclination
+    """
+
+    def __init__(self, aero, xi):
+        self.aero = aero
+        self.xi = float(xi)
+
+    @classmethod
+    def from_block(cls, block, aero=None):
+        """Rebuild from the ``scheduling`` block of a model file (``aero``: the aircraft's model, if at hand)."""
+        from models.aircraft_data import load_aircraft
+        from models.rigid_body import RigidBodyModel
+        try:
+            if aero is None:
+                aero = RigidBodyModel(load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set"))).aero
+            xi = float(block["constants"]["thrust_inclination_rad"])
+        except KeyError as err:
+            raise StabilizerLPVError(f"scheduling.{err.args[0]}: missing key") from None
+        if list(block.get("parameters_order", PARAMETERS)) != list(PARAMETERS):
+            raise StabilizerLPVError("scheduling.parameters_order: does not match design.fdi.stabilizer_lpv")
+        return cls(aero, xi)
+
+    def values(self, V, alpha, theta, h):
+        """rho as a list of nine floats in the order of PARAMETERS."""
+        V, alpha, theta, h = float(V), float(alpha), float(theta), float(h)
+        if not (V > 0.0 and math.isfinite(alpha) and math.isfinite(theta) and math.isfinite(h)):
+            raise StabilizerLPVError(f"scheduling: needs finite signals and V > 0, got V={V!r}, alpha={alpha!r}, "
+                                     f"theta={theta!r}, h={h!r}")
+        _, _, rho_air, sound = isa(h)
+        e = self.aero.entries(V / sound, h)
+        qbar = 0.5 * rho_air * V * V
+        CLw = e[_E["CL0"]] + e[_E["CLalpha"]] * alpha
+        CD = e[_E["CD0"]] + e[_E["CDk"]] * CLw * CLw
+        Cmw = e[_E["Cm0"]] + e[_E["Cmalpha"]] * alpha
+        return [math.sin(alpha + self.xi) / V, qbar / V, math.cos(theta - alpha) / V, math.sin(theta - alpha),
+                float(CLw * qbar / V), float(e[_E["CLdeltae"]] * qbar / V), float(CD * qbar),
+                float(e[_E["Cmdeltae"]] * qbar), float(Cmw * qbar)]
+
+    def __call__(self, V, alpha, theta, h):
+        """rho, ndarray (9,)."""
+        return np.array(self.values(V, alpha, theta, h))
+
+
 class StabilizerFDIModel:
     """The affine LPV model of the module docstring for one aircraft and reference point.
 
@@ -104,6 +153,7 @@ class StabilizerFDIModel:
         m, S, c, Iyy = rigid_body.mass, rigid_body.S, rigid_body.cbar, rigid_body.J[1, 1]
         cxi, sxi, z_t = rigid_body._thrust_line
         self.xi = math.atan2(sxi, cxi)
+        self.scheduling = StabilizerScheduling(aero, self.xi)
         ratio = d.derivative_table["stabilizer_effectiveness_ratio"]
         V0, a0, h0 = reference.speed, reference.alpha, reference.altitude
         _, _, rho0, sound0 = isa(h0)
@@ -141,15 +191,7 @@ class StabilizerFDIModel:
     def rho(self, x):
         """Scheduling parameters (9,) at x = [V, alpha, q, theta, h] (measured signals only)."""
         V, alpha, _, theta, h = (float(v) for v in x[:5])
-        _, _, rho_air, sound = isa(h)
-        e = self.aero.entries(V / sound, h)
-        qbar = 0.5 * rho_air * V * V
-        CLw = e[_E["CL0"]] + e[_E["CLalpha"]] * alpha
-        CD = e[_E["CD0"]] + e[_E["CDk"]] * CLw * CLw
-        Cmw = e[_E["Cm0"]] + e[_E["Cmalpha"]] * alpha
-        return np.array([math.sin(alpha + self.xi) / V, qbar / V, math.cos(theta - alpha) / V, math.sin(theta - alpha),
-                         CLw * qbar / V, e[_E["CLdeltae"]] * qbar / V, CD * qbar, e[_E["Cmdeltae"]] * qbar,
-                         Cmw * qbar])
+        return np.array(self.scheduling.values(V, alpha, theta, h))
 
     def matrices(self, rho):
         """(A(rho) (5, 5), B(rho) (5, 4))."""
@@ -203,6 +245,21 @@ class StabilizerFDIModel:
                           "thrust_N": ref.thrust},
             "reference_rho": self.reference_rho.tolist(),
             "frozen_at_reference": self.frozen,
+            "fictitious_input": {"name": "fictitious", "value": 1.0},
+            "scheduling": {
+                "evaluator": "design.fdi.stabilizer_lpv:StabilizerScheduling.from_block",
+                "aircraft": self.rigid_body.data.name, "inertia_set": self.rigid_body.data.inertia_set,
+                "signals": ["V", "alpha", "theta", "h"], "signal_units": ["m/s", "rad", "rad", "m"],
+                "parameters_order": list(PARAMETERS),
+                "constants": {"thrust_inclination_rad": self.xi},
+                "definitions": {
+                    "gamma": "theta - alpha (rad; wings level, no sideslip)",
+                    "qbar": "0.5 * density(h) * V^2 (Pa; ISA of models.atmosphere)",
+                    "entries": "models.derivative_aero entries at Mach V / a(h) and altitude h (CL0, CLalpha, "
+                               "CD0, CDk, Cm0, Cmalpha, CLdeltae, Cmdeltae)",
+                    "CL_w, CD, Cm_w": "CL0 + CLalpha alpha, CD0 + CDk CL_w^2, Cm0 + Cmalpha alpha",
+                },
+            },
         }
 
 

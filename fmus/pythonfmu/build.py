@@ -11,7 +11,7 @@ import shutil
 import sys
 import tempfile
 
-from fmus.components import FMU_SPECS, REPO_ROOT, FmuBuildError, aircraft_config
+from fmus.components import FMU_SPECS, REPO_ROOT, FmuBuildError, aircraft_config, channels_config
 from fmus.packaging import normalize_zip, sha256_of, validate
 
 HOST_REQUIREMENTS = ("numpy", "scipy")
@@ -99,11 +99,14 @@ def stage_resources(spec, stage_dir, artifact_paths, aircraft="faser", substeps=
     for resource_name, artifact in spec.artifacts:
         shutil.copyfile(artifact_paths[artifact], os.path.join(art_dir, resource_name))
         sources[resource_name] = {"artifact": artifact, "sha256": sha256_of(artifact_paths[artifact])}
-    if spec.key == "fdi_filter_bank":
+    if spec.key == "fdi_filter_bank" and aircraft == "faser":    # the default thresholds are FASER's
         _warn_threshold_calibration(artifact_paths["fdi_filters.json"])
     if spec.key == "aircraft":
         with open(os.path.join(art_dir, "aircraft.json"), "w") as fh:
             json.dump(aircraft_config(aircraft, substeps=substeps), fh, indent=1, sort_keys=True)
+    if spec.key == "fault_injector":
+        with open(os.path.join(art_dir, "channels.json"), "w") as fh:
+            json.dump(channels_config(aircraft), fh, indent=1, sort_keys=True)
     files = {}
     for pkg in ("models", "fmus", "design"):
         root = os.path.join(stage_dir, pkg)

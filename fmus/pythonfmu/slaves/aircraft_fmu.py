@@ -35,35 +35,51 @@ from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 import numpy as np
 
-from models.faults import CHANNEL_UNITS, CHANNELS, ChannelFaults, FaultError
-from models.plant import COMMAND_NAMES, COMMAND_UNITS, OUTPUT_NAMES, STATE_NAMES, STATE_UNITS, PlantInputError
+from models.atmosphere import G0
+from models.faults import ChannelFaults, FaultError
+from models.plant import STATE_UNITS, PlantInputError
 
-OUTPUT_UNITS = {name: unit for name, unit in zip(STATE_NAMES, STATE_UNITS)}
-OUTPUT_UNITS.update({"gamma": "rad", "throttle": "1", "nz": "1", "thrust": "N", "thrust_eff": "N"})
-for _s in CHANNELS[1:]:
-    OUTPUT_UNITS[_s + "_eff"] = "rad"
-
-STATE_DESCRIPTIONS = {
-    "V": "airspeed", "alpha": "angle of attack", "beta": "sideslip angle",
-    "p": "roll rate (body x)", "q": "pitch rate (body y)", "r": "yaw rate (body z)",
-    "phi": "roll angle", "theta": "pitch angle", "psi": "heading angle",
-    "h": "altitude (up)", "north": "north position", "east": "east position",
-    "thrust": "engine thrust state (along body x)",
-}
-for _s in CHANNELS[1:]:
-    STATE_DESCRIPTIONS["delta_" + _s] = f"{_s.replace('_', ' ')} actuator position (trailing edge down / rudder left positive)"
-
-OUTPUT_DESCRIPTIONS = dict(STATE_DESCRIPTIONS)
-OUTPUT_DESCRIPTIONS.update({
-    "gamma": "flight-path angle asin(hdot / V)",
-    "thrust_eff": "thrust delivered to the airframe after faults",
-    "throttle": "throttle that gives the engine state's thrust at the current V and altitude",
-    "nz": "load factor along body -z, -qbar S CZ / (m g)",
-})
-for _s in CHANNELS[1:]:
-    OUTPUT_DESCRIPTIONS[_s + "_eff"] = f"{_s.replace('_', ' ')} deflection delivered to the airframe after faults"
+#: Outputs an aircraft FMU may add to the plant's measured signals (``extra_outputs`` of its
+#: ``aircraft.json``): name -> (unit, description). ``Vdot_g`` is the airspeed derivative over g,
+#: the 747 controller's fifth measurement (the FDI paper's Vdot/g).
+EXTRA_OUTPUTS = {"Vdot_g": ("1", "airspeed derivative over g, dV/dt / g0 (the plant's own V-dot)")}
 
 FAULT_FIELDS = ("effectiveness", "bias", "additive")
+
+
+def channel_names(plant):
+    """The plant's fault channels: thrust, then its six surfaces (the order of models.faults)."""
+    return ("thrust",) + tuple(plant.surfaces)
+
+
+def variable_texts(plant):
+    """(state units {name: unit}, output units {name: unit}, state descriptions, output descriptions)
+    of a plant, from its own state and output names."""
+    surfaces = plant.surfaces
+    state_units = dict(zip(plant.state_names, STATE_UNITS))
+    output_units = dict(state_units)
+    output_units.update({"gamma": "rad", "throttle": "1", "nz": "1", "thrust": "N", "thrust_eff": "N"})
+    for s in surfaces:
+        output_units[s + "_eff"] = "rad"
+    states = {
+        "V": "airspeed", "alpha": "angle of attack", "beta": "sideslip angle",
+        "p": "roll rate (body x)", "q": "pitch rate (body y)", "r": "yaw rate (body z)",
+        "phi": "roll angle", "theta": "pitch angle", "psi": "heading angle",
+        "h": "altitude (up)", "north": "north position", "east": "east position",
+        "thrust": "engine thrust state (along body x)",
+    }
+    for s in surfaces:
+        states["delta_" + s] = f"{s.replace('_', ' ')} actuator position (trailing edge down / rudder left positive)"
+    outputs = dict(states)
+    outputs.update({
+        "gamma": "flight-path angle asin(hdot / V)",
+        "thrust_eff": "thrust delivered to the airframe after faults",
+        "throttle": "throttle that gives the engine state's thrust at the current V and altitude",
+        "nz": "load factor along body -z, -qbar S CZ / (m g)",
+    })
+    for s in surfaces:
+        outputs[s + "_eff"] = f"{s.replace('_', ' ')} deflection delivered to the airframe after faults"
+    return state_units, output_units, states, outputs
 
 
 class AircraftFmu(ProjectSlave):
@@ -76,30 +92,38 @@ class AircraftFmu(ProjectSlave):
         super().__init__(**kwargs)
         config = self.load_json_resource("artifacts", "aircraft.json")
         self.plant = aircraft_plant(config["aircraft"])
+        plant = self.plant
+        self.channels = channels = channel_names(plant)
+        self.output_names = list(plant.output_names)
+        self.extra_outputs = list(config.get("extra_outputs", ()))
+        for name in self.extra_outputs:
+            if name not in EXTRA_OUTPUTS:
+                raise ValueError(f"extra_outputs: unknown output {name!r}; known: {', '.join(EXTRA_OUTPUTS)}")
+        state_units, output_units, state_texts, output_texts = variable_texts(plant)
         x0 = np.asarray(config["initial_state"], dtype=float)
         self.substeps = int(config.get("substeps", 1))
         self.x0 = [float(v) for v in x0]
         self.x = [float(v) for v in x0]      # the state, a list (AircraftPlant.step_rk4_values)
         self.commands = [float(v) for v in self.plant.hold_commands(x0)]
-        self.fault_values = {f: [1.0 if f == "effectiveness" else 0.0] * len(CHANNELS) for f in FAULT_FIELDS}
-        self.stuck = [False] * len(CHANNELS)
+        self.fault_values = {f: [1.0 if f == "effectiveness" else 0.0] * len(channels) for f in FAULT_FIELDS}
+        self.stuck = [False] * len(channels)
         self._faults = ChannelFaults.healthy().held()
         self._faults_dirty = False
-        self.outputs = VectorOutput(self._compute_outputs)     # OUTPUT_NAMES order
+        self.outputs = VectorOutput(self._compute_outputs)     # output_names order, then extra_outputs
         self._failed = False
 
         self.add_integer("substeps", "parameter", "RK4 steps per communication step (>= 1)",
                          getter=lambda: self.substeps, setter=self._set_substeps, start=self.substeps)
-        for i, name in enumerate(STATE_NAMES):
-            self.add_real(f"x0.{name}", "parameter", STATE_UNITS[i], "initial " + STATE_DESCRIPTIONS[name],
+        for i, name in enumerate(plant.state_names):
+            self.add_real(f"x0.{name}", "parameter", STATE_UNITS[i], "initial " + state_texts[name],
                           getter=self.item_getter(self.x0, i), setter=self._x0_setter(i), start=self.x0[i])
-        for i, name in enumerate(COMMAND_NAMES):
-            what = "thrust" if i == 0 else CHANNELS[i].replace("_", " ") + " position"
-            self.add_real(name, "input", COMMAND_UNITS[i], f"{what} command",
+        for i, name in enumerate(plant.command_names):
+            what = "thrust" if i == 0 else channels[i].replace("_", " ") + " position"
+            self.add_real(name, "input", "N" if i == 0 else "rad", f"{what} command",
                           getter=self.item_getter(self.commands, i), setter=self.item_setter(self.commands, i),
                           start=self.commands[i])
-        for k, ch in enumerate(CHANNELS):
-            unit = CHANNEL_UNITS[k]
+        for k, ch in enumerate(channels):
+            unit = "N" if k == 0 else "rad"
             self.add_real(f"fault.{ch}.effectiveness", "input", "1",
                           f"{ch} effectiveness in [0, 1] (1 healthy; loss of effectiveness k gives 1 - k)",
                           getter=self.item_getter(self.fault_values["effectiveness"], k),
@@ -112,11 +136,11 @@ class AircraftFmu(ProjectSlave):
             self.add_real(f"fault.{ch}.additive", "input", unit, f"{ch} additive fault signal (its current value)",
                           getter=self.item_getter(self.fault_values["additive"], k),
                           setter=self._fault_setter("additive", k), start=0.0)
-        params = ["substeps"] + [f"x0.{n}" for n in STATE_NAMES]
-        for name in OUTPUT_NAMES:
+        params = ["substeps"] + [f"x0.{n}" for n in plant.state_names]
+        for name in self.output_names + self.extra_outputs:
             feed = self._feedthrough_of(name)
-            self.add_real(name, "output", OUTPUT_UNITS[name], OUTPUT_DESCRIPTIONS[name],
-                          getter=self._output_getter(name), feedthrough=feed,
+            unit, text = EXTRA_OUTPUTS[name] if name in EXTRA_OUTPUTS else (output_units[name], output_texts[name])
+            self.add_real(name, "output", unit, text, getter=self._output_getter(name), feedthrough=feed,
                           initial_dependencies=params + feed)
 
     # ------------------------------------------------------------------ variable plumbing
@@ -148,18 +172,19 @@ class AircraftFmu(ProjectSlave):
                 self._faults_dirty = True
         return set_value
 
-    @staticmethod
-    def _feedthrough_of(name):
+    def _feedthrough_of(self, name):
         """Fault inputs an output depends on at the same instant."""
         if name.endswith("_eff"):
             ch = "thrust" if name == "thrust_eff" else name[:-4]
             return [f"fault.{ch}.{f}" for f in FAULT_FIELDS]
         if name == "nz":     # the aerodynamic normal force sees every delivered surface deflection
-            return [f"fault.{ch}.{f}" for ch in CHANNELS[1:] for f in FAULT_FIELDS]
+            return [f"fault.{ch}.{f}" for ch in self.channels[1:] for f in FAULT_FIELDS]
+        if name == "Vdot_g":     # the forces see every delivered deflection and the delivered thrust
+            return [f"fault.{ch}.{f}" for ch in self.channels for f in FAULT_FIELDS]
         return []
 
     def _output_getter(self, name):
-        return self.outputs.getter(OUTPUT_NAMES.index(name))
+        return self.outputs.getter((self.output_names + self.extra_outputs).index(name))
 
     # ------------------------------------------------------------------ model
     def _current_faults(self):
@@ -172,14 +197,27 @@ class AircraftFmu(ProjectSlave):
         return self._faults
 
     def _compute_outputs(self):
-        """Every output, a list in OUTPUT_NAMES order."""
+        """Every output, a list in output_names order, then the extra outputs."""
         try:
-            return self.plant.output_values(self.x, self._current_faults())
+            faults = self._current_faults()
+            out = self.plant.output_values(self.x, faults)
+            if self.extra_outputs:
+                out = out + self._extra_values(faults)
+            return out
         except (FaultError, PlantInputError) as err:
             # Invalid fault input: the state-only outputs are still right, the rest is NaN.
-            self.log_error(f"outputs: {_fault_input_message(err)}")
-            out = self.plant.output_values(self.x, None)
-            return [float("nan") if self._feedthrough_of(name) else v for name, v in zip(OUTPUT_NAMES, out)]
+            self.log_error(f"outputs: {_fault_input_message(err, self.channels)}")
+            out = self.plant.output_values(self.x, None) + [0.0] * len(self.extra_outputs)
+            return [float("nan") if self._feedthrough_of(name) else v
+                    for name, v in zip(self.output_names + self.extra_outputs, out)]
+
+    def _extra_values(self, faults):
+        """Values of the extra outputs (EXTRA_OUTPUTS) at the current state and fault inputs."""
+        values = []
+        for name in self.extra_outputs:
+            if name == "Vdot_g":     # V-dot does not depend on the commands (the actuators are states)
+                values.append(float(self.plant.derivatives(self.x, self.commands, faults)[0]) / G0)
+        return values
 
     def exit_initialization_mode(self):
         self.check_parameters_finite()
@@ -203,7 +241,7 @@ class AircraftFmu(ProjectSlave):
         try:
             faults = self._current_faults()
         except FaultError as err:
-            self.log_error(f"{_fault_input_message(err)} (at t = {current_time:.6g} s)")
+            self.log_error(f"{_fault_input_message(err, self.channels)} (at t = {current_time:.6g} s)")
             return False
         try:
             self.x = self.plant.step_rk4_values(self.x, self.commands, faults, step_size, self.substeps)
@@ -215,7 +253,12 @@ class AircraftFmu(ProjectSlave):
         return True
 
 
-def _fault_input_message(err):
+def _fault_input_message(err, channels):
     """FaultError 'elevator.effectiveness: ...' -> 'input fault.elevator.effectiveness: ...'."""
+    from models.faults import CHANNELS
     text = str(err)
-    return f"input fault.{text}" if text.split(":")[0].split(".")[0] in CHANNELS else text
+    name = text.split(":")[0].split(".")[0]
+    if name in CHANNELS:        # models.faults names channels by position (FASER's names): this aircraft's
+        text = channels[CHANNELS.index(name)] + text[len(name):]
+        return f"input fault.{text}"
+    return text

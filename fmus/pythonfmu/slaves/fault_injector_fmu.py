@@ -6,9 +6,14 @@ the ``fault.`` prefix on this side) and setting the slot parameters.
 
 Parameters (``N_SLOTS`` = 4 slots, k = 1..4)
 --------------------------------------------
-``fault<k>.channel``  Integer: 0 slot unused, 1 thrust, 2 elevator,
-                      3 right_aileron, 4 left_aileron, 5 right_flap,
-                      6 left_flap, 7 rudder (the order of models.faults.CHANNELS)
+``fault<k>.channel``  Integer: 0 slot unused, then the aircraft's channels
+                      in the order of ``resources/artifacts/channels.json``
+                      (FASER: 1 thrust, 2 elevator, 3 right_aileron,
+                      4 left_aileron, 5 right_flap, 6 left_flap, 7 rudder;
+                      the 747: 1 thrust, 2 elevator, 3 stabilizer,
+                      4 right_aileron, 5 left_aileron, 6 upper_rudder,
+                      7 lower_rudder); the channel at a position is the one
+                      at that position of models.faults.CHANNELS
 ``fault<k>.kind``     Integer: 1 loss_of_effectiveness, 2 stuck, 3 bias,
                       4 additive (a constant additive offset)
 ``fault<k>.start``    s, the fault acts for start <= t < stop
@@ -34,7 +39,6 @@ from models.faults import CHANNEL_UNITS, CHANNELS, FAULT_KINDS, FaultError, Faul
 
 N_SLOTS = 4
 NEVER = 1e9
-CHANNEL_CODES = ", ".join(f"{i + 1} {c}" for i, c in enumerate(CHANNELS))
 KIND_CODES = ", ".join(f"{i + 1} {k}" for i, k in enumerate(FAULT_KINDS))
 OUTPUT_FIELDS = ("effectiveness", "stuck", "bias", "additive", "active")    # per channel, in this order
 
@@ -47,6 +51,11 @@ class FaultInjectorFmu(ProjectSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        config = self.load_json_resource("artifacts", "channels.json")
+        self.channels = channels = list(config["channels"])      # this aircraft's names, models.faults order
+        if len(channels) != len(CHANNELS):
+            raise ValueError(f"channels.json: {len(channels)} channels, the fault model has {len(CHANNELS)}")
+        self.channel_codes = ", ".join(f"{i + 1} {c}" for i, c in enumerate(channels))
         self.slots = [{"channel": 0, "kind": 1, "start": 0.0, "stop": NEVER, "magnitude": 0.0}
                       for _ in range(N_SLOTS)]
         self.schedule = FaultSchedule()
@@ -60,7 +69,7 @@ class FaultInjectorFmu(ProjectSlave):
         params = []
         for k, slot in enumerate(self.slots, start=1):
             p = f"fault{k}"
-            self.add_integer(f"{p}.channel", "parameter", f"slot {k} channel: 0 unused, {CHANNEL_CODES}",
+            self.add_integer(f"{p}.channel", "parameter", f"slot {k} channel: 0 unused, {self.channel_codes}",
                              getter=self._slot_getter(slot, "channel"), setter=self._slot_setter(slot, "channel"),
                              start=0)
             self.add_integer(f"{p}.kind", "parameter", f"slot {k} kind: {KIND_CODES}",
@@ -79,7 +88,7 @@ class FaultInjectorFmu(ProjectSlave):
                           getter=self._slot_getter(slot, "magnitude"), setter=self._slot_setter(slot, "magnitude"),
                           start=0.0)
             params += [f"{p}.{f}" for f in ("channel", "kind", "start", "stop", "magnitude")]
-        for i, ch in enumerate(CHANNELS):
+        for i, ch in enumerate(channels):
             unit = CHANNEL_UNITS[i]
             self.add_real(f"{ch}.effectiveness", "output", "1", f"{ch} effectiveness (1 healthy)",
                           getter=self._out_getter("effectiveness", i), initial_dependencies=params)
@@ -114,7 +123,7 @@ class FaultInjectorFmu(ProjectSlave):
             if ch == 0:
                 continue
             if not 1 <= ch <= len(CHANNELS):
-                raise FaultError(f"fault{k}.channel: {ch} is not 0 (unused) or one of {CHANNEL_CODES}")
+                raise FaultError(f"fault{k}.channel: {ch} is not 0 (unused) or one of {self.channel_codes}")
             if not 1 <= slot["kind"] <= len(FAULT_KINDS):
                 raise FaultError(f"fault{k}.kind: {slot['kind']} is not one of {KIND_CODES}")
             kind = FAULT_KINDS[slot["kind"] - 1]

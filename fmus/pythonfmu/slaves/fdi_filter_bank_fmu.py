@@ -68,9 +68,8 @@ from operator import itemgetter
 import numpy as np
 
 from design.fdi.filter_bank import FilterBank
-from design.fdi.model import SchedulingFunction
+from design.fdi.model import scheduling_from_block
 from models.atmosphere import density
-from models.plant import OUTPUT_NAMES as PLANT_OUTPUTS, SURFACES
 
 #: Default alarm thresholds (rad for the elevator residual, N for thrust), measured, not designed,
 #: for the bank that ``python -m fmus build`` designs (``python -m design fdi ... --decay-rate 1.0``,
@@ -104,12 +103,14 @@ class FdiFilterBankFmu(ProjectSlave):
         self.bank = FilterBank(bank)
         block = model["scheduling"]
         plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # the nominal actuators, engine
-        self.scheduling = SchedulingFunction.from_block(block, aero=plant.rigid_body.aero)
-        units = dict(zip(model["outputs"], model.get("output_units", [])))
+        self.scheduling = scheduling_from_block(block, aero=plant.rigid_body.aero)   # by its evaluator
+        units = dict(zip(model["states"], model.get("state_units", [])))     # outputs that are states
+        units.update(zip(model["outputs"], model.get("output_units", [])))
         units.update(zip(model["inputs"], model.get("input_units", [])))
-        fault_units = {f["name"]: f.get("units", "1") for f in model.get("faults", [])}
+        fault_units = {f["name"]: f.get("units", f.get("unit", "1")) for f in model.get("faults", [])}
         fictitious = model.get("fictitious_input", {})
-        plant_outputs = set(PLANT_OUTPUTS)
+        plant_outputs = set(plant.output_names)       # this aircraft's (surfaces from its data)
+        surfaces = plant.surfaces
         self.y_names = list(bank.get("outputs", model["outputs"]))
         self.u_model = list(bank.get("inputs", model["inputs"]))
         self.sched_names = list(model["scheduling"].get("signals", ("V", "alpha", "theta", "h")))
@@ -143,8 +144,8 @@ class FdiFilterBankFmu(ProjectSlave):
         for name in self.u_model:
             if name == fictitious.get("name"):
                 self.channels.append(None)
-            elif name in SURFACES:
-                self.channels.append(("surface", SURFACES.index(name)))
+            elif name in surfaces:
+                self.channels.append(("surface", surfaces.index(name)))
             elif name == "thrust":
                 self.channels.append(("thrust", None))
             else:
@@ -161,9 +162,11 @@ class FdiFilterBankFmu(ProjectSlave):
         self.x_index = [self.input_names.index(n) for n in self.x_names]
         self.s_index = [self.input_names.index(n) for n in self.sched_names]
         start = self._start_values(model)
-        start["elevator_cmd"], start["thrust_cmd"] = start["delta_elevator"], start["thrust"]
+        for name in self.u_model:         # a command starts where its measured actuator output does
+            start[f"{name}_cmd"] = start.get(plant_signal(name, plant_outputs), 0.0)
         self.inputs = [start.get(n, 0.0) for n in self.input_names]
-        self.surf = [0.0] * len(SURFACES)         # nominal surface positions (rad)
+        self.n_surfaces = len(surfaces)
+        self.surf = [0.0] * self.n_surfaces       # nominal surface positions (rad)
         self.thrust_state = 0.0                   # nominal engine thrust (N)
         self.substeps = 1
         self.faults = list(self.bank.faults)
@@ -236,6 +239,8 @@ class FdiFilterBankFmu(ProjectSlave):
         start = {"V": ref.get("speed_m_s", 25.0), "alpha": ref.get("alpha_rad", 0.0), "q": 0.0,
                  "theta": ref.get("theta_rad", 0.0), "h": ref.get("altitude_m", 0.0),
                  "delta_elevator": ref.get("elevator_rad", 0.0), "thrust": ref.get("thrust_N", 0.0)}
+        if "stabilizer_rad" in ref:
+            start["delta_stabilizer"] = ref["stabilizer_rad"]
         return start
 
     # ------------------------------------------------------------------ plumbing
@@ -295,7 +300,7 @@ class FdiFilterBankFmu(ProjectSlave):
         """w = P x and the nominal actuators at the measured outputs, from the current inputs."""
         x0 = np.array([self.inputs[i] for i in self.x_index])
         self.w[:] = self.bank.initial_state(x0) if self.bank.P is not None else 0.0
-        self.surf = [0.0] * len(SURFACES)
+        self.surf = [0.0] * self.n_surfaces
         for j, ch in enumerate(self.channels):
             if ch is not None and ch[0] == "surface":
                 self.surf[ch[1]] = float(self.inputs[self.u_index[j]])

@@ -15,7 +15,14 @@ inputs       ``thrust_cmd`` (N), ``<surface>_cmd`` (rad) for the six surfaces;
              per channel (thrust and the six surfaces) the fault inputs
              ``fault.<channel>.effectiveness`` (1), ``.stuck`` (Boolean),
              ``.bias`` and ``.additive`` (N or rad), see :mod:`models.faults`
-outputs      every measured signal of ``AircraftPlant.outputs`` (29)
+outputs      every measured signal of ``AircraftPlant.outputs`` (29), then the
+             ``extra_outputs`` of ``aircraft.json`` (:data:`EXTRA_OUTPUTS`:
+             ``Vdot_g`` for an aircraft whose controller measures it, the 747)
+
+The surfaces are the aircraft's (``AircraftPlant.surfaces``, from its data
+file: FASER's elevator, ailerons, flaps and rudder; the 747's elevator,
+stabilizer, ailerons and two rudder segments), and so are every state,
+command, fault input and output name built from them.
 
 Outputs are functions of the state and of the fault inputs only (the
 ``*_eff`` outputs and ``nz`` depend directly on the fault inputs, nothing
@@ -83,7 +90,8 @@ def variable_texts(plant):
 
 
 class AircraftFmu(ProjectSlave):
-    """FASER aircraft: nonlinear plant with actuators, engine and fault inputs (pythonfmu slave)."""
+    """The aircraft of the build (names from its data file): nonlinear plant with actuators, engine and fault
+    inputs (pythonfmu slave)."""
 
     description = ("Nonlinear 6-DOF aircraft with first-order rate/position-limited surface actuators, "
                    "engine lag and actuator fault inputs; fixed-step RK4 inside each communication step")

@@ -107,10 +107,10 @@ def run_sweep(scenario, speeds, altitudes, out_dir, fmu_dir=None, progress=True,
     ``trim.speed`` / ``trim.altitude`` and the grid point.
     """
     from design.common.progress import ProgressBar
-    from harness.run import DEFAULT_FMU_DIR, check_design_region, locate_fmus, trim_scenario
-    fmu_dir = fmu_dir or DEFAULT_FMU_DIR
+    from harness.run import check_design_region, default_fmu_dir, locate_fmus, trim_scenario
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    fmu_dir = fmu_dir or default_fmu_dir(scenario.aircraft)
     speeds, altitudes = [float(v) for v in speeds], [float(h) for h in altitudes]
     check_grid(speeds, altitudes, scenario)
     paths = locate_fmus(scenario, fmu_dir, True, log)

@@ -60,6 +60,7 @@ class FmuSpec:
     description: str = ""
     extra: dict = field(default_factory=dict)
     needs_surfaces: tuple = ()
+    needs_propulsion: str = ""      # propulsion kind the design needs ("propeller": the envelope controller)
 
 
 DESIGN_STEPS = {
@@ -90,7 +91,7 @@ FMU_SPECS = (
             artifacts=(("hinf_controller.json", "hinf_controller.json"),),
             description="H-infinity LTI controller"),
     FmuSpec("envelope_controller", "envelope_controller_fmu.py", "EnvelopeControllerFmu",
-            design_modules=("control/envelope_schedule.py",),
+            design_modules=("control/envelope_schedule.py",), needs_propulsion="propeller",
             artifacts=(("envelope_controller.json", "envelope_controller.json"),),
             description="envelope-wide gamma/speed tracking controller (LQI gains on a V x h grid)"),
     FmuSpec("gain_scheduled_controller", "gain_scheduled_controller_fmu.py", "GainScheduledControllerFmu",
@@ -115,11 +116,15 @@ def specs_for_aircraft(specs, aircraft="faser"):
     """(specs the aircraft can have, {key: why skipped}): a spec whose ``needs_surfaces`` the aircraft lacks
     is skipped (the gain-scheduled regulator commands FASER's aileron pair and single rudder)."""
     from models.aircraft_data import load_aircraft
-    surfaces = load_aircraft(aircraft).surfaces
+    data = load_aircraft(aircraft)
+    surfaces = data.surfaces
     kept, skipped = [], {}
     for spec in specs:
         missing = [s for s in spec.needs_surfaces if s not in surfaces]
-        if missing:
+        if spec.needs_propulsion and data.propulsion_kind != spec.needs_propulsion:
+            skipped[spec.key] = (f"{aircraft} has {data.propulsion_kind} propulsion; the design of this FMU "
+                                 f"needs {spec.needs_propulsion} (throttle limits)")
+        elif missing:
             skipped[spec.key] = (f"{aircraft} has no {', '.join(missing)} (its surfaces: {', '.join(surfaces)}); "
                                  f"the slave commands {', '.join(spec.needs_surfaces)}")
         else:

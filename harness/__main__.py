@@ -10,7 +10,9 @@ hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulatio
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
-midway (the files hold what was logged, the line says why).
+midway (the files hold what was logged, the line says why); 130 when
+SIGINT (Ctrl-C) stopped it (the files hold what was logged, status
+``interrupted``).
 """
 import argparse
 import sys
@@ -108,11 +110,17 @@ def build_parser():
 
 
 def main(argv=None):
-    from harness.run import RunFailed
+    from harness.run import RunFailed, RunInterrupted
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as err:
+        sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
+        return 130
+    except KeyboardInterrupt:
+        sys.stderr.write(f"python -m harness {args.command}: interrupted (SIGINT)\n")
+        return 130
     except RunFailed as err:
         sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
         return 1

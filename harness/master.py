@@ -54,9 +54,20 @@ after). :attr:`Result.step_cost` gives each instance's share.
 A failure (an FMU returning fmi2Discard/Error/Fatal, an exception) stops
 the run; everything logged up to the last complete point is kept, and
 :attr:`Result.failure` says which FMU failed, in which call, at what time,
-and the last message that FMU logged.
+and the messages that FMU logged at error or fatal status during the
+failing communication point, in full. Clean-up follows FMI 2.0: an FMU that
+returned fmi2Fatal gets no further call (not even ``fmi2FreeInstance``); one
+that returned fmi2Error is freed without ``fmi2Terminate``; every other FMU
+is terminated and freed.
+
+SIGINT (Ctrl-C) during :meth:`Master.run` (in the main thread) does not
+raise inside an FMU: the master's handler only notes it, the loop stops at
+the next communication point, the FMUs are terminated and freed, and the
+Result has ``status == "interrupted"`` with everything logged so far.
 """
 import gc
+import signal
+import threading
 import time
 from ctypes import c_double, c_size_t, c_void_p
 from dataclasses import dataclass, field
@@ -87,6 +98,9 @@ class Result:
     setup_time : float, s
     step_cost : dict, instance -> mean wall time of its doStep + get/set calls per step, s
     messages : list of (instance, status, message) the FMUs logged
+    status : "completed", "failed" or "interrupted" (SIGINT)
+    closing : dict, instance -> how it was closed ("terminated and freed", "freed (after fmi2Error)",
+        "no call after fmi2Fatal")
     """
     time: np.ndarray
     columns: list
@@ -97,12 +111,19 @@ class Result:
     setup_time: float = 0.0
     step_cost: dict = field(default_factory=dict)
     messages: list = field(default_factory=list)
+    status: str = "completed"
+    closing: dict = field(default_factory=dict)
 
     def column(self, name):
         return self.data[:, self.columns.index(name)]
 
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+FMI2_ERROR, FMI2_FATAL = 3, 4
+
+
+class Interrupted(Exception):
+    """SIGINT arrived during a run (raised by the master between communication points)."""
 
 
 class FmiCallError(RuntimeError):
@@ -296,6 +317,18 @@ class Master:
         self.sources = sources or (lambda t: {})
         self.messages = []
         self._callbacks = None
+        self.interrupted = False
+
+    def _catch_sigint(self):
+        """Replace the SIGINT handler by one that only notes the signal; returns the old one (or None)."""
+        if threading.current_thread() is not threading.main_thread():
+            return None
+        old = signal.getsignal(signal.SIGINT)
+
+        def note(signum, frame):
+            self.interrupted = True
+        signal.signal(signal.SIGINT, note)
+        return signal.SIG_DFL if old is None else old
 
     # ------------------------------------------------------------------ logging callback
     def _make_callbacks(self):
@@ -326,6 +359,18 @@ class Master:
                 return msg
         return None
 
+    def failure_messages(self, instance, since=0):
+        """The messages ``instance`` logged at discard, error or fatal status from ``since`` on, joined.
+
+        pythonfmu's own line for an exception ("Fatal py exception encountered: [doStep]
+        PyObject_CallMethod") is left out when the slave logged its reason itself.
+        """
+        found = [msg for inst, status, msg in self.messages[since:]
+                 if inst == instance and status in ("discard", "error", "fatal")]
+        own = [m for m in found if not m.startswith("Fatal py exception encountered")]
+        found = own or found
+        return " | ".join(found) if found else self.last_message(instance)
+
     # ------------------------------------------------------------------ run
     def run(self, unzip_dirs, progress=None):
         """Co-simulate; returns a Result (``failure`` set when it stopped early).
@@ -347,6 +392,10 @@ class Master:
         t_loop = cpu_loop = None
         froze = False
         t = self.t0
+        mark = 0                    # index of the first message of the current communication point
+        status = "completed"
+        worst = {}                  # instance -> fmi2Status of a failed call (error, fatal)
+        old_sigint = self._catch_sigint()
         try:
             for name in self.plan.order:
                 current = name
@@ -396,11 +445,15 @@ class Master:
             froze = gc.get_freeze_count() == 0
             if froze:
                 gc.freeze()
+            if self.interrupted:
+                raise Interrupted()
             cpu_loop = time.process_time()
             t_loop = clock()
+            messages = self.messages
             for k in range(n_steps + 1):
                 t = float(times[k])
                 stage = "communication point"
+                mark = len(messages)
                 src = sources(t)
                 for block, j, source_name in source_inputs:
                     block.pending[j] = src[source_name]
@@ -423,35 +476,64 @@ class Master:
                     inst.cost += clock() - c0
                 if progress is not None:
                     progress.update()
+                if self.interrupted:
+                    raise Interrupted()
             wall = clock() - t_loop
             cpu = time.process_time() - cpu_loop
-        except Exception as err:   # an FMU call failed: keep what was logged, say why
+        except Exception as err:   # an FMU call failed or SIGINT came: keep what was logged, say why
             wall = time.perf_counter() - t_loop if t_loop is not None else 0.0
             cpu = time.process_time() - cpu_loop if cpu_loop is not None else 0.0
             if t_loop is None:
                 setup_time = time.perf_counter() - t_setup
-            if isinstance(err, FmiCallError):
-                stage = err.call
-            msg = self.last_message(current) if current else None
-            detail = msg or f"{type(err).__name__}: {err}"
-            failure = f"{current}: {stage} at t = {t:.6g} s failed: {detail}"
+            if isinstance(err, Interrupted):
+                status = "interrupted"
+                failure = f"interrupted (SIGINT) at t = {t:.6g} s"
+            else:
+                status = "failed"
+                if isinstance(err, FmiCallError):
+                    stage = err.call
+                code = getattr(err, "status", None)         # FmiCallError and fmpy's FMICallException
+                if current and code in (FMI2_ERROR, FMI2_FATAL):
+                    worst[current] = code
+                msg = self.failure_messages(current, mark if t_loop is not None else 0) if current else None
+                detail = msg or f"{type(err).__name__}: {err}"
+                detail = detail.removeprefix(f"{current}: ")
+                failure = f"{current}: {stage} at t = {t:.6g} s failed: {detail}"
         finally:
             if froze:
                 gc.unfreeze()
-            for inst in instances.values():
-                try:
-                    inst.fmu.terminate()
-                except Exception:
-                    pass
-                try:
-                    inst.fmu.freeInstance()
-                except Exception:
-                    pass
+            closing = self._close(instances, worst)
+            if old_sigint is not None:
+                signal.signal(signal.SIGINT, old_sigint)
+        if status == "completed" and self.interrupted:      # SIGINT during the clean-up of a finished run
+            status, failure = "interrupted", f"interrupted (SIGINT) at t = {t:.6g} s"
         steps = max(rows - 1, 1)
         cost = {name: inst.cost / steps for name, inst in instances.items()}
         columns, data = self._time_series(instances, rows)
         return Result(time=times[:rows], columns=columns, data=data, failure=failure, wall_time=wall,
-                      cpu_time=cpu, setup_time=setup_time, step_cost=cost, messages=list(self.messages))
+                      cpu_time=cpu, setup_time=setup_time, step_cost=cost, messages=list(self.messages),
+                      status=status, closing=closing)
+
+    @staticmethod
+    def _close(instances, worst):
+        """End every instance as FMI 2.0 allows after its last status; returns {instance: what was done}."""
+        closing = {}
+        for name, inst in instances.items():
+            code = worst.get(name)
+            if code == FMI2_FATAL:          # no further call of any kind reaches this FMU
+                closing[name] = "no call after fmi2Fatal"
+                continue
+            if code != FMI2_ERROR:
+                try:
+                    inst.fmu.terminate()
+                except Exception:
+                    pass
+            try:
+                inst.fmu.freeInstance()
+            except Exception:
+                pass
+            closing[name] = "freed (after fmi2Error)" if code == FMI2_ERROR else "terminated and freed"
+        return closing
 
     def _build_blocks(self, instances):
         """Create every instance's input and output blocks and the pushes between them.

@@ -12,6 +12,7 @@ writes all three with what it logged, and raises :class:`RunFailed`.
 """
 import atexit
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -57,6 +58,30 @@ def _remove_extracted():
 
 class RunFailed(RuntimeError):
     """The co-simulation stopped before its end; files were written with what was logged."""
+
+
+class RunInterrupted(RunFailed):
+    """SIGINT stopped the co-simulation; files were written with what was logged (status ``interrupted``)."""
+
+
+#: The files a run writes in its output folder (cleared before a run, with those an earlier
+#: summary.json lists, so that old and new results never sit side by side).
+RESULT_FILES = ("timeseries.csv", "summary.json", "flight.png", "residuals.png")
+
+
+def clear_results(out_dir):
+    """Remove the result files of an earlier run from ``out_dir`` (only those: other files stay)."""
+    names = set(RESULT_FILES)
+    try:
+        with open(os.path.join(out_dir, "summary.json")) as fh:
+            listed = json.load(fh).get("files", [])
+        names.update(n for n in listed if isinstance(n, str) and n == os.path.basename(n))
+    except (OSError, ValueError, AttributeError):
+        pass
+    for name in sorted(names):
+        path = os.path.join(out_dir, name)
+        if os.path.isfile(path) or os.path.islink(path):
+            os.remove(path)
 
 
 def trim_scenario(scenario):
@@ -158,6 +183,8 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         A port is not connected or mismatched (nothing is run).
     RunFailed
         The run stopped early (files written with what was logged).
+    RunInterrupted
+        SIGINT stopped it (a RunFailed; files written, status ``interrupted``).
     """
     from fmpy import read_model_description
     from design.common.progress import ProgressBar
@@ -180,6 +207,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     plan = check_wiring(wiring, mds)
 
     os.makedirs(out_dir, exist_ok=True)
+    clear_results(out_dir)
     unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
     master = Master(wiring, plan, mds, scenario.step_size, scenario.n_steps, 0.0,
                     reference_function(scenario, trim_outputs))
@@ -192,8 +220,8 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     simulated = float(result.time[-1] - result.time[0]) if len(result.time) > 1 else 0.0
     summary = {
         "scenario": scenario.name, "description": scenario.description, "aircraft": scenario.aircraft,
-        "controller": scenario.controller, "status": "completed" if result.failure is None else "failed",
-        "failure": result.failure,
+        "controller": scenario.controller, "status": result.status,
+        "failure": result.failure, "fmu_closing": result.closing,
         "trim": point.as_dict() | {"x": None, "u": None, "state_names": None, "input_names": None},
         "faults": faults, "false_alarms": false_alarms, "thresholds": thresholds,
         "grace_s": scenario.grace, "monitored_channels": sorted(alarms),
@@ -212,6 +240,8 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     files += write_plots(result, scenario, thresholds, out_dir)
     summary["files"] = [os.path.basename(f) for f in files] + ["summary.json"]
     write_summary(summary, os.path.join(out_dir, "summary.json"))
+    if result.status == "interrupted":
+        raise RunInterrupted(f"{result.failure}; kept {len(result.time)} logged points in {out_dir}")
     if result.failure is not None:
         raise RunFailed(f"{result.failure} (kept {len(result.time)} logged points in {out_dir})")
     return summary

@@ -89,7 +89,7 @@ class LtiControllerSlave(ProjectSlave):
         self._drop_output()
         self.check_project_code()
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         if self._x_next is not None and step_size == self._h:

@@ -24,8 +24,14 @@ loaded in one process.
 
 Error status: pythonfmu 0.7.0 turns ``do_step() -> False`` into
 ``fmi2Discard`` and an exception into ``fmi2Fatal`` (the exception text is
-lost). A slave therefore logs a one-line message at ``fmi2Error`` status
-naming the input or parameter, then returns False from ``do_step``
+lost: the binary logs only ``Fatal py exception encountered: [doStep]
+PyObject_CallMethod``). Subclasses implement :meth:`ProjectSlave.step`;
+the base's ``do_step`` (and its get/set methods) turn an exception nobody
+expected (a diverging state leaving the atmosphere model's range, a bug)
+into a logged fmi2Fatal message with the exception's type and text, then
+fail through :meth:`ProjectSlave.fail_fatal` (references pinned as below).
+Expected errors are not exceptions: a slave logs a one-line message at
+``fmi2Error`` status naming the input or parameter, then returns False from ``do_step``
 (the master sees ``fmi2Discard`` and the logged message); errors in the
 set-up (bad parameters) log the message and raise (``fmi2Fatal``) through
 :meth:`ProjectSlave.fail_setup`, which first pins the references pythonfmu
@@ -158,6 +164,10 @@ class SlaveConfigurationError(ValueError):
     """A slave's resources or parameters are not usable; the message names the file or parameter."""
 
 
+class SlaveFailure(RuntimeError):
+    """An unexpected exception in a slave method, re-raised after its message was logged (fmi2Fatal)."""
+
+
 class VectorOutput:
     """Outputs computed together by one function, cached until :meth:`invalidate`.
 
@@ -215,7 +225,8 @@ class ProjectSlave(Fmi2Slave):
 
     Subclasses declare their variables with :meth:`add_real`,
     :meth:`add_integer` and :meth:`add_boolean` (never pythonfmu's
-    ``register_variable`` directly) and implement ``do_step``.
+    ``register_variable`` directly) and implement :meth:`step` (what
+    ``do_step`` runs).
     """
 
     author = "aircraft-lpv-fdi"
@@ -234,6 +245,7 @@ class ProjectSlave(Fmi2Slave):
         self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
         self.project_code_warnings = []
         self._accessor_cache = {}
+        self.failed_fatally = False     # set by fail_fatal: no host call may follow
         self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
 
     # ------------------------------------------------------------------ life cycle
@@ -390,15 +402,42 @@ class ProjectSlave(Fmi2Slave):
         return read
 
     def get_real(self, vrs):
-        return self._reader(vrs, Real, float)()
+        try:
+            return self._reader(vrs, Real, float)()
+        except Exception as err:
+            self.fail_fatal(f"fmi2GetReal: {type(err).__name__}: {err}")
 
     def get_boolean(self, vrs):
-        return self._reader(vrs, Boolean, bool)()
+        try:
+            return self._reader(vrs, Boolean, bool)()
+        except Exception as err:
+            self.fail_fatal(f"fmi2GetBoolean: {type(err).__name__}: {err}")
+
+    # ------------------------------------------------------------------ stepping
+    def do_step(self, current_time, step_size):
+        """pythonfmu's entry point: :meth:`step`; an unexpected exception fails with its message logged."""
+        if self.failed_fatally:
+            self.note_call_after_fatal("fmi2DoStep")
+            return False
+        try:
+            return self.step(current_time, step_size)
+        except Exception as err:
+            self.fail_fatal(f"fmi2DoStep at t = {current_time:.6g} s: {type(err).__name__}: {err}")
+
+    def step(self, current_time, step_size):
+        """Advance from current_time by step_size (s); True, or False after logging why (fmi2Discard)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement step(current_time, step_size)")
 
     def get_integer(self, vrs):
         return [int(g()) for g in self._accessors(vrs, Integer, "get")]
 
     def set_real(self, vrs, values):
+        try:
+            self._set_real(vrs, values)
+        except Exception as err:
+            self.fail_fatal(f"fmi2SetReal: {type(err).__name__}: {err}")
+
+    def _set_real(self, vrs, values):
         for s, v in zip(self._accessors(vrs, Real, "set"), values):
             s(v)
         # Track non-finite inputs here, once per set, rather than reading every input at every step.
@@ -461,6 +500,27 @@ class ProjectSlave(Fmi2Slave):
         self.log_error(message)
         pin_before_fatal(self)
         raise SlaveConfigurationError(message)
+
+    def fail_fatal(self, message):
+        """Log ``message`` at fmi2Fatal status (the host sees the reason in full) and raise (fmi2Fatal).
+
+        For exceptions nobody expected; the references pythonfmu 0.7.0
+        releases twice are pinned first (:func:`pin_before_fatal`), so a host
+        that frees the instance afterwards (FMI 2.0 allows no call after
+        fmi2Fatal; some hosts free anyway) does not crash.
+        """
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.fatal)
+        self.failed_fatally = True
+        pin_before_fatal(self)
+        raise SlaveFailure(message)
+
+    def note_call_after_fatal(self, call):
+        """Log (fmi2Error) a call a host made after this instance returned fmi2Fatal (FMI 2.0 forbids it)."""
+        if self.failed_fatally:
+            self.log_error(f"{call} called after fmi2Fatal")
+
+    def terminate(self):
+        self.note_call_after_fatal("fmi2Terminate")
 
     def resource_path(self, *parts):
         """Absolute path of a file in the FMU's resources folder."""

@@ -194,7 +194,7 @@ class AircraftFmu(ProjectSlave):
         self.outputs.invalidate()
         self.check_project_code()
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if self._failed:
             self.log_error("the FMU failed in an earlier step; reset or re-instantiate it")
             return False

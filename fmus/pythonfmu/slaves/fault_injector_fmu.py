@@ -168,7 +168,7 @@ class FaultInjectorFmu(ProjectSlave):
         self.outputs.invalidate()
         self.check_project_code()
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         # With a constant step h the time is t_start + n h (as a master computes t_k), so a
         # fault starting on a communication point switches there and not one step off.
         self.n_steps = self.n_steps + 1 if step_size == self.last_step else 1

@@ -302,7 +302,7 @@ class FdiFilterBankFmu(ProjectSlave):
             elif ch is not None:
                 self.thrust_state = float(self.inputs[self.u_index[j]])
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         try:

@@ -95,7 +95,7 @@ class GainScheduledControllerFmu(ProjectSlave):
         self._y = None
         self.check_project_code()
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         self._y = None

@@ -14,8 +14,8 @@ import json
 import os
 import sys
 
-from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, ensure_artifacts,
-                             spec_by_key)
+from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, aircraft_data_record,
+                             ensure_artifacts, provenance, spec_by_key)
 from fmus.packaging import sha256_of, validate
 from fmus.pythonfmu.build import build_fmu
 
@@ -41,13 +41,16 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     Returns
     -------
     dict, the build manifest also written to ``out_dir/build_manifest.json``:
-    ``fmus`` {key: {file, model_identifier, sha256, artifacts}}
+    ``aircraft_data`` {name, file, sha256, aero_tables, aero_tables_sha256} and
+    ``fmus`` {key: {file, model_identifier, sha256, artifacts, provenance}} (provenance: the aircraft
+    data and the design point, also in each FMU's model description)
     """
     from design.common.progress import ProgressBar
     _check_aircraft(aircraft)
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
-    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "fmus": {}}
+    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft,
+                "aircraft_data": aircraft_data_record(aircraft), "fmus": {}}
     old = _read_manifest(out_dir)
     with ProgressBar(len(specs), "building FMUs", stream=log) as bar:
         for spec in specs:
@@ -55,7 +58,8 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
             manifest["fmus"][spec.key] = {
                 "file": os.path.basename(path), "model_identifier": spec.model_identifier,
                 "description": spec.description, "sha256": sha256_of(path),
-                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts}}
+                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts},
+                "provenance": provenance(spec, artifact_paths, aircraft)}
             bar.update()
     if only and old:
         merged = dict(old.get("fmus", {}))

@@ -135,6 +135,62 @@ def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     paths[name] = path
 
 
+def aircraft_data_record(aircraft="faser"):
+    """Which aircraft data an FMU is built from: {name, file, sha256} (and aero_tables, aero_tables_sha256).
+
+    ``aircraft`` is a known name (``models/data/<name>.json``) or the path of a data JSON file;
+    the files are named without their folder (no absolute path goes into an FMU).
+    """
+    import hashlib
+    import json
+    from models.aircraft_data import DATA_DIR, load_aircraft
+    data = load_aircraft(aircraft)          # validated (DataFileError naming the field otherwise)
+    path = aircraft if (os.sep in str(aircraft) or str(aircraft).endswith(".json")) else \
+        os.path.join(DATA_DIR, f"{aircraft}.json")
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    record = {"name": data.name if aircraft == path else aircraft, "file": os.path.basename(path),
+              "sha256": hashlib.sha256(raw).hexdigest()}
+    tables_name = json.loads(raw).get("aero_tables")
+    if isinstance(tables_name, str):                # the table file of a control-affine-tables aircraft
+        tables = os.path.join(os.path.dirname(os.path.abspath(path)), tables_name)
+        with open(tables, "rb") as fh:
+            record.update(aero_tables=os.path.basename(tables),
+                          aero_tables_sha256=hashlib.sha256(fh.read()).hexdigest())
+    return record
+
+
+def design_point(spec, artifact_paths):
+    """The flight condition an FMU was designed or configured for: {speed_m_s, altitude_m, gamma_rad}
+    (plus ``region`` for the gain schedule), or None (the fault injector has none)."""
+    import json
+
+    def read(name):
+        with open(artifact_paths[name]) as fh:
+            return json.load(fh)
+    if spec.key == "aircraft":        # the trim of its default initial state
+        return {"speed_m_s": DEFAULT_TRIM["speed"], "altitude_m": DEFAULT_TRIM["altitude"],
+                "gamma_rad": DEFAULT_TRIM["gamma"]}
+    if spec.key == "hinf_controller":
+        ref = read("hinf_controller.json")["trim"]
+    elif spec.key == "gain_scheduled_controller":
+        art = read("polytopic.json")
+        ref = dict(art["derivatives"]["reference"], region=art["region"])
+    elif spec.key == "fdi_filter_bank":
+        ref = read("fdi_model.json")["reference"]
+    else:
+        return None
+    point = {k: float(ref.get(k, 0.0)) for k in ("speed_m_s", "altitude_m", "gamma_rad")}
+    if "region" in ref:
+        point["region"] = ref["region"]
+    return point
+
+
+def provenance(spec, artifact_paths, aircraft="faser"):
+    """What goes into an FMU's ``resources/provenance.json`` and its model description."""
+    return {"aircraft_data": aircraft_data_record(aircraft), "design_point": design_point(spec, artifact_paths)}
+
+
 def aircraft_config(aircraft="faser", trim_condition=None, substeps=1):
     """The aircraft FMU's ``artifacts/aircraft.json``: data name, default initial state (trim), substeps."""
     from design.flight.trim import trim

@@ -11,7 +11,7 @@ import shutil
 import sys
 import tempfile
 
-from fmus.components import FMU_SPECS, REPO_ROOT, FmuBuildError, aircraft_config
+from fmus.components import FMU_SPECS, REPO_ROOT, FmuBuildError, aircraft_config, provenance
 from fmus.packaging import normalize_zip, sha256_of, validate
 
 HOST_REQUIREMENTS = ("numpy", "scipy")
@@ -101,6 +101,8 @@ def stage_resources(spec, stage_dir, artifact_paths, aircraft="faser", substeps=
         sources[resource_name] = {"artifact": artifact, "sha256": sha256_of(artifact_paths[artifact])}
     if spec.key == "fdi_filter_bank":
         _warn_threshold_calibration(artifact_paths["fdi_filters.json"])
+    with open(os.path.join(stage_dir, "provenance.json"), "w") as fh:
+        json.dump(provenance(spec, artifact_paths, aircraft), fh, indent=1, sort_keys=True)
     if spec.key == "aircraft":
         with open(os.path.join(art_dir, "aircraft.json"), "w") as fh:
             json.dump(aircraft_config(aircraft, substeps=substeps), fh, indent=1, sort_keys=True)

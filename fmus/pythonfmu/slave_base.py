@@ -68,6 +68,8 @@ UNITS = {
 #: The project packages a slave may carry in its resources (checked against what is loaded).
 PROJECT_PACKAGES = ("models", "design", "fmus")
 MANIFEST = "project_code.json"
+PROVENANCE = "provenance.json"          # resources file: aircraft data and design point (see fmus.components)
+PROVENANCE_TOOL = "aircraft-lpv-fdi"    # VendorAnnotations/Tool name carrying it in the model description
 _GUID_NAMESPACE = uuid.UUID("6b1d6f0e-3c55-5d38-9a7e-0d5a1a2b3c4d")
 
 CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
@@ -618,8 +620,33 @@ class ProjectSlave(Fmi2Slave):
                 deps = inputs + params if deps is None else deps
                 _unknown(initial, index[name], sorted(index[d] for d in deps), names)
 
+        self._add_provenance(root)
         root.set("guid", "{" + str(self._content_guid(root)) + "}")
         return root
+
+    def _add_provenance(self, root):
+        """``VendorAnnotations/Tool[@name=aircraft-lpv-fdi]/Provenance`` with the aircraft data and design point of
+        ``resources/provenance.json`` (written by the build), when there is one."""
+        path = os.path.join(self.resources or "", PROVENANCE)
+        if not self.resources or not os.path.isfile(path):
+            return
+        with open(path) as fh:
+            record = json.load(fh)
+        annotations = Element("VendorAnnotations")
+        tool = SubElement(annotations, "Tool", name=PROVENANCE_TOOL)
+        holder = SubElement(tool, "Provenance")         # a Tool holds one element (FMI 2.0 schema)
+        data = record.get("aircraft_data") or {}
+        SubElement(holder, "AircraftData", {k: str(data[k]) for k in sorted(data)})
+        point = record.get("design_point")
+        if point:
+            attrib = {k: repr(float(v)) for k, v in sorted(point.items()) if not isinstance(v, dict)}
+            element = SubElement(holder, "DesignPoint", attrib)
+            for name, bounds in sorted((k, v) for k, v in point.items() if isinstance(v, dict)):
+                for key, (low, high) in sorted(bounds.items()):
+                    SubElement(element, "Range", {"group": name, "name": key, "min": repr(float(low)),
+                                                  "max": repr(float(high))})
+        position = list(root).index(root.find("ModelVariables"))
+        root.insert(position, annotations)
 
     def _content_guid(self, root):
         """Name-based UUID of the description (without guid) and of every resource file."""

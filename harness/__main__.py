@@ -29,17 +29,19 @@ def cmd_run(args):
 def cmd_check(args):
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import check_aircraft, check_run_size, fdi_thresholds, locate_fmus, trim_scenario
     from harness.scenario import load_scenario
     from harness.wiring import check_wiring
     scenario = load_scenario(args.scenario)
-    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
+    check_aircraft(scenario, paths)
+    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     inst = {"hinf": "controller", "gain_scheduled": "controller"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
     wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)
     plan = check_wiring(wiring, mds)
+    check_run_size(scenario, wiring)
     print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
           f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")
     return 0

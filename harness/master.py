@@ -46,7 +46,9 @@ Cost: the stepping loop makes at most one set, one get (per type) and one
 directly (fmpy's wrappers around them are used for the set-up only); the
 logged values are kept as the tuples read and assembled into the time series
 at the end; the objects that exist when the loop starts are frozen for the
-garbage collector (``gc.freeze``) until it ends, so the collections the
+garbage collector (``gc.freeze``, after one full collection so that no
+garbage of earlier work is frozen and kept: 40 runs in one process grew by
+10 MB a run without it) until it ends, so the collections the
 loop's allocations trigger do not walk the whole heap (measured over the
 default scenario: 95-164 ms of collections in a 2.3-3 s run before, 17 ms
 after). :attr:`Result.step_cost` gives each instance's share.
@@ -444,6 +446,7 @@ class Master:
             # (unless the host froze objects itself: then its choice stands).
             froze = gc.get_freeze_count() == 0
             if froze:
+                gc.collect()        # garbage of earlier work is freed now, not frozen with the live objects
                 gc.freeze()
             if self.interrupted:
                 raise Interrupted()
@@ -505,6 +508,7 @@ class Master:
             closing = self._close(instances, worst)
             if old_sigint is not None:
                 signal.signal(signal.SIGINT, old_sigint)
+            self._callbacks = None          # the logger closure refers to this master: no cycle outlives the run
         if status == "completed" and self.interrupted:      # SIGINT during the clean-up of a finished run
             status, failure = "interrupted", f"interrupted (SIGINT) at t = {t:.6g} s"
         steps = max(rows - 1, 1)

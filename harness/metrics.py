@@ -9,13 +9,25 @@ Definitions (``grace`` g, s, from the scenario's ``[fdi]`` table):
 * a channel is *excused* at time t when a fault acts on it
   (start <= t < stop) or ended less than g ago (the residual decays after the
   fault is removed);
-* fault ``f`` on channel c is **detected** when ``alarm.c`` is on at some
-  logged t with start <= t < stop + g; ``detection_time_s`` is the first
-  such t and ``detection_delay_s`` = detection_time_s - start;
+* an alarm *onset* is a rising edge of ``alarm.c`` (or an alarm already on
+  at the first logged point);
+* fault ``f`` on channel c is **detected** when ``alarm.c`` has an onset at
+  some logged t with start <= t < stop + g; ``detection_time_s`` is the
+  first such t and ``detection_delay_s`` = detection_time_s - start. Only an
+  onset at or after the fault's own start counts: an alarm still on from an
+  earlier fault on the same channel is not credited to a second one (two
+  faults on one channel are separable only when the alarm drops between
+  them);
 * it is **isolated** when it is detected and, over start <= t < stop + g,
   no alarm of a channel that is not excused is on;
-* a **false alarm** is an alarm onset (a rising edge, or an alarm already on
-  at the first point) of ``alarm.c`` at a time when c is not excused.
+* a channel is *monitored* when it has an alarm (a residual of the filter
+  bank); a fault on an unmonitored channel is reported with
+  ``monitored = False`` and never detected;
+* an alarm onset on c at a time when c is not excused is an
+  **alarm during unmonitored faults** (``alarms_during_unmonitored_faults``)
+  when at that time every excused channel is unmonitored and there is at
+  least one (an unmonitored fault can move any residual: such an alarm is
+  neither a miss nor a false alarm), and a **false alarm** otherwise.
 """
 import numpy as np
 
@@ -44,10 +56,15 @@ def detection_metrics(time, faults, alarms, grace):
     faults : list of dict (channel, kind, start_s, stop_s, detected, detection_time_s,
         detection_delay_s, isolated, monitored)
     false_alarms : list of dict (residual, time_s)
+    unmonitored_alarms : list of dict (residual, time_s, faulted): alarm onsets while only
+        unmonitored channels (``faulted``) were faulted or within grace
     """
     time = np.asarray(time, dtype=float)
     on = {ch: np.asarray(a) > 0.5 for ch, a in alarms.items()}
+    onsets = {ch: a & ~np.concatenate(([False], a[:-1])) for ch, a in on.items()}
     excused = {ch: excused_mask(time, faults, ch, grace) for ch in on}
+    unmonitored = sorted({f.channel for f in faults if f.channel not in on})
+    unmonitored_excused = {ch: excused_mask(time, faults, ch, grace) for ch in unmonitored}
     results = []
     for f in faults:
         entry = {"channel": f.channel, "kind": f.kind, "start_s": f.start,
@@ -56,7 +73,7 @@ def detection_metrics(time, faults, alarms, grace):
                  "detection_delay_s": None, "isolated": False}
         window = (time >= f.start) & (time < f.stop + grace)
         if f.channel in on:
-            hits = np.flatnonzero(window & on[f.channel])
+            hits = np.flatnonzero(window & onsets[f.channel])
             if hits.size:
                 t_det = float(time[hits[0]])
                 entry.update(detected=True, detection_time_s=t_det, detection_delay_s=t_det - f.start)
@@ -65,10 +82,16 @@ def detection_metrics(time, faults, alarms, grace):
                 if wrong:
                     entry["wrong_alarms"] = wrong
         results.append(entry)
-    false_alarms = []
-    for ch, a in on.items():
-        onset = a & ~np.concatenate(([False], a[:-1]))
-        for i in np.flatnonzero(onset & ~excused[ch]):
-            false_alarms.append({"residual": f"residual.{ch}", "time_s": float(time[i])})
+    false_alarms, unmonitored_alarms = [], []
+    for ch in on:
+        for i in np.flatnonzero(onsets[ch] & ~excused[ch]):
+            entry = {"residual": f"residual.{ch}", "time_s": float(time[i])}
+            monitored_faulted = any(excused[c][i] for c in on)
+            faulted = [c for c in unmonitored if unmonitored_excused[c][i]]
+            if faulted and not monitored_faulted:
+                unmonitored_alarms.append(dict(entry, faulted=faulted))
+            else:
+                false_alarms.append(entry)
     false_alarms.sort(key=lambda e: (e["time_s"], e["residual"]))
-    return results, false_alarms
+    unmonitored_alarms.sort(key=lambda e: (e["time_s"], e["residual"]))
+    return results, false_alarms, unmonitored_alarms

@@ -94,20 +94,56 @@ def trim_scenario(scenario):
     try:
         data = load_aircraft(scenario.aircraft)
     except ValueError as err:
-        raise ScenarioError(f"aircraft: {str(err).split(': ', 1)[-1]}") from None
+        text = str(err).removeprefix("aircraft: ")
+        raise ScenarioError(f"aircraft: {scenario.aircraft}: {text}") from None
     tr = scenario.trim
+    model = RigidBodyModel(data)
     try:
-        point = trim(RigidBodyModel(data), tr.speed, tr.altitude, tr.gamma)
+        point = trim(model, tr.speed, tr.altitude, tr.gamma)
     except (TrimError, ValueError) as err:
         text = str(err)
         key = text.split(":")[0]
-        key = key if key in ("altitude", "gamma", "speed") else "speed"
+        if key not in ("altitude", "gamma", "speed"):
+            # the flight-path angle is to blame when the same speed and altitude trim in level flight
+            key = "gamma" if tr.gamma != 0.0 and _level_trim_exists(model, tr) else "speed"
+        if key == "gamma" and "gamma" not in text:
+            text = f"no trim at gamma = {tr.gamma:g} rad: {text}"
         raise ScenarioError(f"trim.{key}: {text}") from None
     plant = AircraftPlant(data)
     x0 = initial_state_from_trim(plant, point)
     initial = {name: float(x0[i]) for i, name in enumerate(STATE_NAMES)}
     hold = dict(zip(COMMAND_NAMES, (float(v) for v in plant.hold_commands(x0))))
     return plant, point, initial, hold, plant.outputs(x0)
+
+
+def _level_trim_exists(model, trim_spec):
+    from design.flight.trim import TrimError, trim
+    try:
+        trim(model, trim_spec.speed, trim_spec.altitude, 0.0)
+    except (TrimError, ValueError):
+        return False
+    return True
+
+
+#: Memory a run may use for its time series (the logged tuples, the assembled array and the CSV
+#: text), checked before anything is instantiated; BYTES_PER_LOGGED_VALUE is measured (see
+#: docs/fmus_and_harness.md): a longer run is refused naming stop_time.
+MEMORY_BUDGET = 2 * 1024 ** 3
+BYTES_PER_LOGGED_VALUE = 64
+
+
+def check_run_size(scenario, wiring):
+    """ScenarioError naming ``stop_time`` when the time series would not fit in MEMORY_BUDGET."""
+    rows = scenario.n_steps + 1
+    values = rows * (len(wiring.logs) + 1)
+    need = values * BYTES_PER_LOGGED_VALUE
+    if need > MEMORY_BUDGET:
+        most = MEMORY_BUDGET // (BYTES_PER_LOGGED_VALUE * (len(wiring.logs) + 1)) - 1
+        raise ScenarioError(
+            f"stop_time: {scenario.stop_time:g} s at steps of {scenario.step_size:g} s logs {rows:.3g} points of "
+            f"{len(wiring.logs) + 1} signals (about {need / 1024 ** 3:.3g} GiB); the harness holds at most "
+            f"{MEMORY_BUDGET / 1024 ** 3:g} GiB, {most:.3g} points here ({most * scenario.step_size:.4g} s): "
+            f"shorten stop_time or lengthen step_size")
 
 
 def reference_function(scenario, trim_outputs):
@@ -152,6 +188,46 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     return paths
 
 
+def fmu_provenance(path):
+    """{"aircraft_data": {...}, "design_point": {...}} an FMU's model description records, or None."""
+    import zipfile
+    from xml.etree import ElementTree
+    from fmus.pythonfmu.slave_base import PROVENANCE_TOOL
+    with zipfile.ZipFile(path) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    tool = root.find(f"VendorAnnotations/Tool[@name='{PROVENANCE_TOOL}']/Provenance")
+    if tool is None or tool.find("AircraftData") is None:
+        return None
+    point = tool.find("DesignPoint")
+    return {"aircraft_data": dict(tool.find("AircraftData").attrib),
+            "design_point": None if point is None else {k: float(v) for k, v in point.attrib.items()}}
+
+
+def check_aircraft(scenario, paths):
+    """ScenarioError naming ``aircraft`` unless every FMU was built from the scenario's aircraft data."""
+    from fmus.components import aircraft_data_record
+    try:
+        data = aircraft_data_record(scenario.aircraft)
+    except ValueError as err:
+        raise ScenarioError(f"aircraft: {scenario.aircraft}: {str(err).removeprefix('aircraft: ')}") from None
+    for key, path in paths.items():
+        built = fmu_provenance(path)
+        folder = os.path.dirname(path) or "."
+        if built is None:
+            raise ScenarioError(f"aircraft: {path} records no aircraft data (built before FMUs recorded it): "
+                                f"rebuild with python -m fmus build -o {folder}")
+        name = built["aircraft_data"].get("name")
+        if name != data["name"]:
+            raise ScenarioError(f"aircraft: the scenario names {data['name']!r} but {path} was built for {name!r}: "
+                                f"build FMUs for it (python -m fmus build --aircraft {data['name']} -o DIR) and "
+                                f"run with --fmus DIR")
+        for field in ("sha256", "aero_tables_sha256"):
+            if built["aircraft_data"].get(field) != data.get(field):
+                raise ScenarioError(f"aircraft: {path} was built from other {name} data ({field} "
+                                    f"{str(built['aircraft_data'].get(field))[:12]}..., the data now "
+                                    f"{str(data.get(field))[:12]}...): rebuild with python -m fmus build -o {folder}")
+
+
 def fdi_thresholds(md, scenario):
     """{parameter: value} for the FDI FMU's ``threshold.<ch>`` parameters and {residual.<ch>: threshold} used."""
     params, used = {}, {}
@@ -193,8 +269,9 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     if scenario.controller == "gain_scheduled" and scenario.commands:
         raise ScenarioError("command: the gain-scheduled state feedback regulates to the trim and follows no "
                             "reference; remove the [[command]] tables or use controller = \"hinf\"")
-    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
+    check_aircraft(scenario, paths)
+    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
                    "gain_scheduled": "controller", "fdi": "fdi"}
@@ -205,6 +282,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         raise ScenarioError("fdi.thresholds: no FDI filter bank FMU to apply them to")
     wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
     plan = check_wiring(wiring, mds)
+    check_run_size(scenario, wiring)
 
     os.makedirs(out_dir, exist_ok=True)
     clear_results(out_dir)
@@ -216,14 +294,16 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
         result = master.run(unzip, progress=bar)
 
     alarms = {c.split(".", 1)[1]: result.column(c) for c in result.columns if c.startswith("alarm.")}
-    faults, false_alarms = detection_metrics(result.time, scenario.faults, alarms, scenario.grace)
+    faults, false_alarms, unmonitored_alarms = detection_metrics(result.time, scenario.faults, alarms,
+                                                                 scenario.grace)
     simulated = float(result.time[-1] - result.time[0]) if len(result.time) > 1 else 0.0
     summary = {
         "scenario": scenario.name, "description": scenario.description, "aircraft": scenario.aircraft,
         "controller": scenario.controller, "status": result.status,
         "failure": result.failure, "fmu_closing": result.closing,
         "trim": point.as_dict() | {"x": None, "u": None, "state_names": None, "input_names": None},
-        "faults": faults, "false_alarms": false_alarms, "thresholds": thresholds,
+        "faults": faults, "false_alarms": false_alarms,
+        "alarms_during_unmonitored_faults": unmonitored_alarms, "thresholds": thresholds,
         "grace_s": scenario.grace, "monitored_channels": sorted(alarms),
         "step_size_s": scenario.step_size, "n_steps": scenario.n_steps, "stop_time_s": scenario.stop_time,
         "simulated_time_s": simulated, "wall_time_s": result.wall_time, "setup_time_s": result.setup_time,
@@ -252,17 +332,21 @@ def format_metrics_table(summary):
     lines = [f"scenario {summary['scenario']}: {summary['status']}, realtime factor "
              f"{summary['realtime_factor']:.1f}x" if summary.get("realtime_factor") else
              f"scenario {summary['scenario']}: {summary['status']}"]
-    lines.append(f"{'channel':14s} {'kind':22s} {'start':>7s} {'stop':>7s} {'detected':>8s} "
+    lines.append(f"{'channel':14s} {'kind':22s} {'start':>7s} {'stop':>7s} {'monitored':>9s} {'detected':>8s} "
                  f"{'t_detect':>9s} {'delay':>7s} {'isolated':>8s}")
     for f in summary["faults"]:
         stop = "-" if f["stop_s"] is None else f"{f['stop_s']:.2f}"
         td = "-" if f["detection_time_s"] is None else f"{f['detection_time_s']:.2f}"
         dl = "-" if f["detection_delay_s"] is None else f"{f['detection_delay_s']:.2f}"
+        detected, isolated = (str(f["detected"]), str(f["isolated"])) if f["monitored"] else ("-", "-")
         lines.append(f"{f['channel']:14s} {f['kind']:22s} {f['start_s']:7.2f} {stop:>7s} "
-                     f"{str(f['detected']):>8s} {td:>9s} {dl:>7s} {str(f['isolated']):>8s}")
+                     f"{str(f['monitored']):>9s} {detected:>8s} {td:>9s} {dl:>7s} {isolated:>8s}")
     if not summary["faults"]:
         lines.append("(no fault injected)")
-    fa = summary["false_alarms"]
-    lines.append(f"false alarms: {len(fa)}" + ("" if not fa else ": " + ", ".join(
-        f"{a['residual']} at {a['time_s']:.2f} s" for a in fa[:10]) + (" ..." if len(fa) > 10 else "")))
+    for key, label in (("false_alarms", "false alarms"),
+                       ("alarms_during_unmonitored_faults", "alarms during unmonitored faults")):
+        fa = summary.get(key, [])
+        if key == "false_alarms" or fa:
+            lines.append(f"{label}: {len(fa)}" + ("" if not fa else ": " + ", ".join(
+                f"{a['residual']} at {a['time_s']:.2f} s" for a in fa[:10]) + (" ..." if len(fa) > 10 else "")))
     return "\n".join(lines)

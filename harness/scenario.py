@@ -48,6 +48,9 @@ COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4
 DEFAULT_SQUARE_PERIOD = 20.0
 DEFAULT_GRACE = 5.0
+#: Most communication steps a scenario may ask for (checked before anything runs; the memory a run's
+#: time series needs is checked against harness.run.MEMORY_BUDGET once the logged signals are known).
+MAX_STEPS = 10 ** 9
 
 
 class ScenarioError(ValueError):
@@ -130,9 +133,18 @@ def load_scenario(path):
     """Read and check a scenario TOML file -> Scenario (ScenarioError naming the key)."""
     try:
         with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
+            data = fh.read()
     except OSError as err:
         raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a TOML text file: byte 0x{data[err.start]:02x} at offset {err.start} "
+                            f"is not UTF-8") from None
+    if "\x00" in text:
+        raise ScenarioError(f"{path}: not a TOML text file: NUL byte at offset {text.index(chr(0))}")
+    try:
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     default_name = os.path.splitext(os.path.basename(str(path)))[0]
@@ -200,6 +212,10 @@ def parse_scenario(raw, default_name="scenario"):
     if step_size > stop_time:
         raise ScenarioError(f"step_size: {step_size:g} s is longer than stop_time {stop_time:g} s")
     n = stop_time / step_size
+    if not n <= MAX_STEPS:
+        raise ScenarioError(f"stop_time: {stop_time:g} s is more than {MAX_STEPS:.0e} steps of {step_size:g} s, the "
+                            f"most the harness runs (about {MAX_STEPS * 150e-6 / 3600:.0f} h at 150 us a step): "
+                            f"shorten stop_time or lengthen step_size")
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
         raise ScenarioError(f"step_size: stop_time {stop_time:g} s is not a whole number of steps of {step_size:g} s")
     controller = _choice(raw, "controller", CONTROLLERS, "", default="hinf")
@@ -240,6 +256,9 @@ def parse_scenario(raw, default_name="scenario"):
         channel = _choice(f, "channel", CHANNELS, where)
         kind = _choice(f, "kind", FAULT_KINDS, where)
         start = _number(f, "start", where, minimum=0.0)
+        if start >= stop_time:
+            raise ScenarioError(f"{where}start: {start:g} s is at or after stop_time {stop_time:g} s (the fault "
+                                f"would never act)")
         stop = _number(f, "stop", where, default=math.inf)
         if kind == "stuck":
             if "magnitude" in f:

@@ -40,13 +40,13 @@ INSTANCES = (("faults", "faults"), ("aircraft", "aircraft"), ("controller", "hin
 
 
 def comparison_scenario(stop_time=40.0):
-    """Scenario (dict, for harness.scenario.parse_scenario) the other hosts can run: no commands, two faults."""
+    """Scenario (dict, for harness.scenario.parse_scenario) the other hosts can run: no commands, two faults
+    (those that start before ``stop_time``: a scenario refuses a fault that would never act)."""
+    faults = [{"channel": "elevator", "kind": "loss_of_effectiveness", "start": 10.0, "stop": 20.0, "magnitude": 0.5},
+              {"channel": "thrust", "kind": "loss_of_effectiveness", "start": 25.0, "stop": 35.0, "magnitude": 0.5}]
     return {"name": "host_comparison", "aircraft": "faser", "stop_time": stop_time, "step_size": 0.01,
             "trim": {"speed": 25.0, "altitude": 100.0},
-            "fault": [{"channel": "elevator", "kind": "loss_of_effectiveness", "start": 10.0, "stop": 20.0,
-                       "magnitude": 0.5},
-                      {"channel": "thrust", "kind": "loss_of_effectiveness", "start": 25.0, "stop": 35.0,
-                       "magnitude": 0.5}]}
+            "fault": [f for f in faults if f["start"] < stop_time]}
 
 
 def container_connections(mds):

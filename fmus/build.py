@@ -14,8 +14,8 @@ import json
 import os
 import sys
 
-from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, ensure_artifacts,
-                             spec_by_key, specs_for_aircraft)
+from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, aircraft_data_record,
+                             ensure_artifacts, provenance, spec_by_key, specs_for_aircraft)
 from fmus.packaging import sha256_of, validate
 from fmus.pythonfmu.build import build_fmu
 
@@ -36,6 +36,9 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     ------
     FmuBuildError
         A key of ``only`` the aircraft cannot have, or a failed step (one line).
+    ``aircraft_data`` {name, file, sha256, aero_tables, aero_tables_sha256} and
+    ``fmus`` {key: {file, model_identifier, sha256, artifacts, provenance}} (provenance: the aircraft
+    data and the design point, also in each FMU's model description)
     """
     from design.common.progress import ProgressBar
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
@@ -47,7 +50,8 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
         if log is not None:
             log.write(f"fmus build: {key} skipped: {why}\n")
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
-    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "fmus": {}}
+    manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft,
+                "aircraft_data": aircraft_data_record(aircraft), "fmus": {}}
     if skipped:
         manifest["skipped"] = skipped
     old = _read_manifest(out_dir)
@@ -60,7 +64,8 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
             manifest["fmus"][spec.key] = {
                 "file": os.path.basename(path), "model_identifier": spec.model_identifier,
                 "description": spec.description, "sha256": sha256_of(path),
-                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts}}
+                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts},
+                "provenance": provenance(spec, artifact_paths, aircraft)}
             bar.update()
     if only and old:
         merged = dict(old.get("fmus", {}))

@@ -11,7 +11,9 @@ hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulatio
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
-midway (the files hold what was logged, the line says why).
+midway (the files hold what was logged, the line says why); 130 when
+SIGINT (Ctrl-C) stopped it (the files hold what was logged, status
+``interrupted``).
 """
 import argparse
 import sys
@@ -28,13 +30,15 @@ def cmd_run(args):
 def cmd_check(args):
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import check_design_region, default_fmu_dir, fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import (check_aircraft, check_design_region, check_run_size, default_fmu_dir, fdi_thresholds,
+                             locate_fmus, trim_scenario)
     from harness.scenario import load_scenario
     from harness.wiring import check_wiring
     scenario = load_scenario(args.scenario)
     if args.fmus is None:
         args.fmus = default_fmu_dir(scenario.aircraft)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
+    check_aircraft(scenario, paths)
     check_design_region(scenario, paths)
     _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     inst = {"hinf": "controller", "gain_scheduled": "controller", "envelope": "controller"}
@@ -42,6 +46,7 @@ def cmd_check(args):
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
     wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)
     plan = check_wiring(wiring, mds)
+    check_run_size(scenario, wiring)
     print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
           f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")
     return 0
@@ -132,11 +137,17 @@ def build_parser():
 
 
 def main(argv=None):
-    from harness.run import RunFailed
+    from harness.run import RunFailed, RunInterrupted
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as err:
+        sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
+        return 130
+    except KeyboardInterrupt:
+        sys.stderr.write(f"python -m harness {args.command}: interrupted (SIGINT)\n")
+        return 130
     except RunFailed as err:
         sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
         return 1

@@ -77,7 +77,7 @@ class EnvelopeControllerFmu(ProjectSlave):
         self.outputs.invalidate()
         self.check_project_code()
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         self.controller.step(self.u, step_size)

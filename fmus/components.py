@@ -60,6 +60,8 @@ class FmuSpec:
 DESIGN_STEPS = {
     "hinf_controller.json": DesignStep("hinf_controller.json", ("hinf", "--aircraft", "{aircraft}")),
     "polytopic.json": DesignStep("polytopic.json", ("polytopic", "--aircraft", "{aircraft}", "--grid", "0")),
+    "lateral_controller.json": DesignStep("lateral_controller.json", ("lateral", "--aircraft", "{aircraft}",
+                                                                      "--quiet")),
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
     # take minutes to build up and to decay); the FDI FMU's default thresholds were measured for it
@@ -81,6 +83,10 @@ FMU_SPECS = (
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/gain_schedule.py"),
             artifacts=(("polytopic.json", "polytopic.json"),),
             description="gain-scheduled (GS-dsc) state feedback of the polytopic design"),
+    FmuSpec("lateral_controller", "lateral_controller_fmu.py", "LateralControllerFmu",
+            design_modules=("control/lateral_law.py",),
+            artifacts=(("lateral_controller.json", "lateral_controller.json"),),
+            description="scheduled lateral-directional controller: roll and heading hold, yaw damping"),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
             design_modules=("fdi/filter_bank.py", "fdi/model.py", "common/json_files.py"),

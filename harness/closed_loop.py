@@ -5,23 +5,27 @@ Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
     faults      FaultInjectorFmu   scenario faults in its slots
     aircraft    AircraftFmu        initial state = the scenario's trim
     controller  HinfControllerFmu | GainScheduledControllerFmu   (absent for "open_loop")
+    lateral     LateralControllerFmu   (when the scenario has lateral_controller)
     fdi         FdiFilterBankFmu   (when its FMU exists)
 
 Connections:
 
 * ``faults.<ch>.<field>`` -> ``aircraft.fault.<ch>.<field>`` for the seven
   channels and the fields effectiveness, stuck, bias, additive;
-* controller input ``X_ref`` <- the master's reference ``X_ref`` (trim value
-  of X plus the scenario's commands); every other controller input ``X`` <-
-  ``aircraft.X``; controller outputs -> the aircraft commands of the same
-  name;
+* controller (and lateral controller) input ``X_ref`` <- the master's
+  reference ``X_ref`` (trim value of X plus the scenario's commands); every
+  other controller input ``X`` <- ``aircraft.X``; controller outputs -> the
+  aircraft commands of the same name;
 * FDI filter bank inputs <- the aircraft output or controller output of
   the same name;
 * aircraft commands no FMU drives are held at their trim value (constants);
 * every parameter ``trim.<signal>`` of any instance (the operating point of
-  the H-infinity controller and of the gain-scheduled regulator) is set to
-  the scenario's trim value of that signal (:func:`operating_point`); a
-  ``trim.*`` parameter naming no known signal is a WiringError.
+  the H-infinity controller, of the gain-scheduled regulator and of the
+  lateral controller) is set to the scenario's trim value of that signal
+  (:func:`operating_point`); a ``trim.*`` parameter naming no known signal
+  is a WiringError;
+* the lateral controller's ``heading_hold`` is off when the scenario gives
+  roll commands.
 
 Logged columns: every aircraft output under its own name, the controller's
 references and outputs, ``fault.<ch>`` (the injector's ``<ch>.active``
@@ -38,6 +42,7 @@ FMU_FILES = {
     "faults": "FaultInjectorFmu.fmu",
     "hinf": "HinfControllerFmu.fmu",
     "gain_scheduled": "GainScheduledControllerFmu.fmu",
+    "lateral": "LateralControllerFmu.fmu",
     "fdi": "FdiFilterBankFmu.fmu",
 }
 FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")
@@ -82,7 +87,7 @@ def operating_point(initial_state, hold_commands, trim_outputs=None, gamma=0.0):
 
 
 #: Reference signals named otherwise than the aircraft output they command.
-REFERENCE_ALIASES = {"speed_ref": "V"}
+REFERENCE_ALIASES = {"speed_ref": "V", "heading_ref": "psi", "roll_ref": "phi"}
 
 
 def trim_references(trim_outputs):
@@ -115,6 +120,8 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     instances = ["faults", "aircraft"]
     if scenario.controller != "open_loop":
         instances.append("controller")
+    if scenario.lateral_controller:
+        instances.append("lateral")
     if "fdi" in model_descriptions:
         instances.append("fdi")
     fmus = {}
@@ -135,24 +142,25 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
             w.connections.append(Connection(Port("faults", f"{ch}.{f}"), Port("aircraft", f"fault.{ch}.{f}")))
     aircraft_out = outputs("aircraft")
     driven = set()
-    if "controller" in fmus:
-        for name in inputs("controller"):
+    controllers = [inst for inst in ("controller", "lateral") if inst in fmus]
+    for ctrl in controllers:
+        for name in inputs(ctrl):
             if name.endswith("_ref"):
-                w.sources[Port("controller", name)] = name
+                w.sources[Port(ctrl, name)] = name
             else:
-                w.connections.append(Connection(Port("aircraft", name), Port("controller", name)))
-        for name in outputs("controller"):
+                w.connections.append(Connection(Port("aircraft", name), Port(ctrl, name)))
+        for name in outputs(ctrl):
             if name in names["aircraft"]:
-                w.connections.append(Connection(Port("controller", name), Port("aircraft", name)))
+                w.connections.append(Connection(Port(ctrl, name), Port("aircraft", name)))
                 driven.add(name)
     for name, value in hold_commands.items():
         if name not in driven:
             w.constants[Port("aircraft", name)] = value
     if "fdi" in fmus:
-        controller_out = outputs("controller") if "controller" in fmus else []
+        controller_out = {name: ctrl for ctrl in controllers for name in outputs(ctrl)}
         for name in inputs("fdi"):
             if name in controller_out:
-                w.connections.append(Connection(Port("controller", name), Port("fdi", name)))
+                w.connections.append(Connection(Port(controller_out[name], name), Port("fdi", name)))
             elif name in aircraft_out:
                 w.connections.append(Connection(Port("aircraft", name), Port("fdi", name)))
             elif name in hold_commands:
@@ -172,6 +180,8 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
                     raise WiringError(f"{inst}.{name}: no trim value for a signal {signal!r} (known: aircraft "
                                       f"outputs, commands and <signal>_ref)")
                 w.parameters[Port(inst, name)] = trim_values[signal]
+    if "lateral" in fmus and "heading_hold" in names["lateral"]:
+        w.parameters[Port("lateral", "heading_hold")] = not any(c.signal == "roll" for c in scenario.commands)
     for name, value in initial_state.items():
         w.parameters[Port("aircraft", f"x0.{name}")] = value
     w.parameters[Port("aircraft", "substeps")] = scenario.substeps
@@ -179,9 +189,9 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         w.parameters[Port("faults", p)] = v
 
     w.logs = [(n, Port("aircraft", n)) for n in aircraft_out]
-    if "controller" in fmus:
-        w.logs += [(n, Port("controller", n)) for n in inputs("controller") if n.endswith("_ref")]
-        w.logs += [(n, Port("controller", n)) for n in outputs("controller")]
+    for ctrl in controllers:
+        w.logs += [(n, Port(ctrl, n)) for n in inputs(ctrl) if n.endswith("_ref")]
+        w.logs += [(n, Port(ctrl, n)) for n in outputs(ctrl)]
     w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in CHANNELS]
     if "fdi" in fmus:
         w.logs += [(n, Port("fdi", n)) for n in outputs("fdi")]

@@ -88,7 +88,7 @@ def trim_scenario(scenario):
 def reference_function(scenario, trim_outputs):
     """t -> {"<signal>_ref": value}: trim value plus the scenario's commands (speed_ref uses V)."""
     base = trim_references(trim_outputs)
-    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"))
+    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"), ("heading_ref", "heading"), ("roll_ref", "roll"))
 
     def sources(t):
         values = dict(base)
@@ -103,8 +103,10 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     from fmus.components import FMU_SPECS
     from fmus.build import build_fmus
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
+    keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
-                "gain_scheduled": "gain_scheduled_controller", "fdi": "fdi_filter_bank"}
+                "gain_scheduled": "gain_scheduled_controller", "lateral": "lateral_controller",
+                "fdi": "fdi_filter_bank"}
     known = {s.key for s in FMU_SPECS}
     if spec_key["fdi"] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES["fdi"])):
         keys.append("fdi")
@@ -122,7 +124,9 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
             if k == "fdi":
                 continue
             raise ScenarioError(f"controller: {path} is missing (build it with python -m fmus build)"
-                                if k in ("hinf", "gain_scheduled") else f"{k}: {path} is missing")
+                                if k in ("hinf", "gain_scheduled") else
+                                f"lateral_controller: {path} is missing (build it with python -m fmus build)"
+                                if k == "lateral" else f"{k}: {path} is missing")
         paths[k] = path
     return paths
 
@@ -170,7 +174,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "fdi": "fdi"}
+                   "gain_scheduled": "controller", "lateral": "lateral", "fdi": "fdi"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
@@ -192,7 +196,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     simulated = float(result.time[-1] - result.time[0]) if len(result.time) > 1 else 0.0
     summary = {
         "scenario": scenario.name, "description": scenario.description, "aircraft": scenario.aircraft,
-        "controller": scenario.controller, "status": "completed" if result.failure is None else "failed",
+        "controller": scenario.controller, "lateral_controller": scenario.lateral_controller, "status": "completed" if result.failure is None else "failed",
         "failure": result.failure,
         "trim": point.as_dict() | {"x": None, "u": None, "state_names": None, "input_names": None},
         "faults": faults, "false_alarms": false_alarms, "thresholds": thresholds,

@@ -8,13 +8,15 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop_time = 120.0              # s, > 0
     step_size = 0.01               # s, communication step, > 0, <= stop_time
     controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "open_loop"
+    lateral_controller = true      # optional: the scheduled lateral controller FMU (roll/heading hold,
+                                   # yaw damping); default: true when a heading or roll command is given
     substeps = 1                   # optional: RK4 steps of the aircraft per communication step
     [trim]
     speed = 25.0                   # m/s
     altitude = 100.0               # m
     gamma = 0.0                    # rad, optional
     [[command]]                    # zero or more; added to the trim value of the signal
-    signal = "gamma"               # "gamma" (rad) or "speed" (m/s)
+    signal = "gamma"               # "gamma" (rad), "speed" (m/s), "heading" or "roll" (rad; lateral controller)
     shape = "square"               # "step": amplitude for start <= t < stop;
                                    # "square": +amplitude / -amplitude alternating every period / 2
     start = 25.0                   # s
@@ -43,7 +45,8 @@ from dataclasses import dataclass, field
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
 
 CONTROLLERS = ("hinf", "gain_scheduled", "open_loop")
-COMMAND_SIGNALS = ("gamma", "speed")
+COMMAND_SIGNALS = ("gamma", "speed", "heading", "roll")
+LATERAL_SIGNALS = ("heading", "roll")
 COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4
 DEFAULT_SQUARE_PERIOD = 20.0
@@ -103,6 +106,7 @@ class Scenario:
     commands: list = field(default_factory=list)
     faults: list = field(default_factory=list)
     controller: str = "hinf"
+    lateral_controller: bool = False
     substeps: int = 1
     thresholds: dict = field(default_factory=dict)
     grace: float = DEFAULT_GRACE
@@ -118,7 +122,7 @@ class Scenario:
         return trim_value + sum(c.value(t) for c in self.commands if c.signal == signal)
 
 
-TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "substeps",
+TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "lateral_controller", "substeps",
             "trim", "command", "fault", "fdi"}
 TRIM_KEYS = {"speed", "altitude", "gamma"}
 COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
@@ -256,6 +260,20 @@ def parse_scenario(raw, default_name="scenario"):
                                 f"{str(err).split(': ', 1)[-1]}") from None
         faults.append(spec)
 
+    lateral_commands = sorted({c.signal for c in commands if c.signal in LATERAL_SIGNALS})
+    lateral = raw.get("lateral_controller", bool(lateral_commands))
+    if not isinstance(lateral, bool):
+        raise ScenarioError(f"lateral_controller: must be true or false, got {lateral!r}")
+    if lateral_commands and not lateral:
+        raise ScenarioError(f"lateral_controller: a {lateral_commands[0]} command needs the lateral controller "
+                            "(remove lateral_controller = false)")
+    if len(lateral_commands) > 1:
+        raise ScenarioError("command: heading and roll commands cannot be mixed (roll commands switch the "
+                            "heading hold off)")
+    if lateral and controller == "gain_scheduled":
+        raise ScenarioError("lateral_controller: the gain-scheduled regulator drives the ailerons and the rudder "
+                            "itself; use controller = \"hinf\" or \"open_loop\" with the lateral controller")
+
     fdi = raw.get("fdi", {})
     _unknown_keys(fdi, FDI_KEYS, "fdi.")
     thresholds = fdi.get("thresholds", {})
@@ -267,5 +285,6 @@ def parse_scenario(raw, default_name="scenario"):
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
 
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
-                    commands=commands, faults=faults, controller=controller, substeps=substeps,
+                    commands=commands, faults=faults, controller=controller, lateral_controller=lateral,
+                    substeps=substeps,
                     thresholds=checked, grace=grace, description=description)

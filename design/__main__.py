@@ -248,6 +248,8 @@ def build_parser():
     add_fdi_parser(sub)
     from design.fdi.model import add_fdi_model_parser   # fdi-model --aircraft faser -o MODEL.json
     add_fdi_model_parser(sub)
+    from design.fdi.full_model import add_fdi_full_model_parser   # fdi-full-model --aircraft faser -o MODEL.json
+    add_fdi_full_model_parser(sub)
     from design.closed_loop.hinf_command import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
     add_hinf_parser(sub)
     from design.control.lateral import add_lateral_parser   # lateral --aircraft faser -o LATERAL.json

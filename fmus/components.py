@@ -62,6 +62,10 @@ DESIGN_STEPS = {
     "polytopic.json": DesignStep("polytopic.json", ("polytopic", "--aircraft", "{aircraft}", "--grid", "0")),
     "lateral_controller.json": DesignStep("lateral_controller.json", ("lateral", "--aircraft", "{aircraft}",
                                                                       "--quiet")),
+    "fdi_full_model.json": DesignStep("fdi_full_model.json", ("fdi-full-model", "--aircraft", "{aircraft}")),
+    "fdi_full_filters.json": DesignStep("fdi_full_filters.json", ("fdi", "{artifacts}/fdi_full_model.json",
+                                                                  "--decay-rate", "1.0", "--quiet"),
+                                        needs=("fdi_full_model.json",)),
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
     # take minutes to build up and to decay); the FDI FMU's default thresholds were measured for it
@@ -92,6 +96,12 @@ FMU_SPECS = (
             design_modules=("fdi/filter_bank.py", "fdi/model.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
+    FmuSpec("fdi_full_bank", "fdi_full_bank_fmu.py", "FdiFullBankFmu",
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/nominal_actuators.py"),
+            design_modules=("fdi/filter_bank.py", "fdi/full_scheduling.py"),
+            artifacts=(("fdi_full_filters.json", "fdi_full_filters.json"),
+                       ("fdi_full_model.json", "fdi_full_model.json")),
+            description="geometric FDI filter bank on the full model: all seven channels in isolable groups"),
 )
 
 

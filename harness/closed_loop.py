@@ -6,7 +6,7 @@ Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
     aircraft    AircraftFmu        initial state = the scenario's trim
     controller  HinfControllerFmu | GainScheduledControllerFmu   (absent for "open_loop")
     lateral     LateralControllerFmu   (when the scenario has lateral_controller)
-    fdi         FdiFilterBankFmu   (when its FMU exists)
+    fdi         FdiFilterBankFmu | FdiFullBankFmu ([fdi] bank = "full")   (when its FMU exists)
 
 Connections:
 
@@ -44,9 +44,15 @@ FMU_FILES = {
     "gain_scheduled": "GainScheduledControllerFmu.fmu",
     "lateral": "LateralControllerFmu.fmu",
     "fdi": "FdiFilterBankFmu.fmu",
+    "fdi_full": "FdiFullBankFmu.fmu",
 }
 FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")
 NEVER = 1e9
+
+
+def fdi_key(scenario):
+    """Key of FMU_FILES for the scenario's FDI bank: ``fdi`` (longitudinal) or ``fdi_full``."""
+    return "fdi_full" if scenario.fdi_bank == "full" else "fdi"
 
 
 def fault_slot_parameters(faults):
@@ -126,7 +132,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         instances.append("fdi")
     fmus = {}
     for inst in instances:
-        key = scenario.controller if inst == "controller" else inst
+        key = scenario.controller if inst == "controller" else fdi_key(scenario) if inst == "fdi" else inst
         fmus[inst] = os.path.join(fmu_dir, FMU_FILES[key])
     names = {inst: {v.name: v for v in md.modelVariables} for inst, md in model_descriptions.items()}
 

@@ -1,8 +1,11 @@
 """Detection and isolation metrics from a logged run.
 
 Inputs are the time vector, the injected faults (channel, start, stop) and,
-per monitored channel, the alarm flag series of its residual (``alarm.<ch>``
-of the FDI filter bank FMU, 0/1).
+per residual, the alarm flag series (``alarm.<name>`` of the FDI filter bank
+FMU, 0/1). A residual's name is a channel, or a group of channels joined by
+``+`` (``right_aileron+left_aileron``: channels the bank can only isolate
+together); a channel's residual is the one whose name contains it, and a
+group residual is excused while any of its channels is.
 
 Definitions (``grace`` g, s, from the scenario's ``[fdi]`` table):
 
@@ -20,11 +23,24 @@ Definitions (``grace`` g, s, from the scenario's ``[fdi]`` table):
 import numpy as np
 
 
+GROUP_SEPARATOR = "+"
+
+
+def residual_of(channel, residuals):
+    """The residual name among ``residuals`` that monitors ``channel`` (itself or a group holding it), or None."""
+    for name in residuals:
+        if channel in name.split(GROUP_SEPARATOR):
+            return name
+    return None
+
+
 def excused_mask(time, faults, channel, grace):
-    """Boolean (n,) mask of the times where ``channel`` is faulted or within ``grace`` after a fault."""
+    """Boolean (n,) mask of the times where ``channel`` (or any channel of a group name) is faulted or within
+    ``grace`` after a fault."""
+    members = channel.split(GROUP_SEPARATOR)
     mask = np.zeros(time.shape, dtype=bool)
     for f in faults:
-        if f.channel == channel:
+        if f.channel in members:
             mask |= (time >= f.start) & (time < f.stop + grace)
     return mask
 
@@ -36,13 +52,13 @@ def detection_metrics(time, faults, alarms, grace):
     ----------
     time : ndarray (n,), s
     faults : list of FaultSpec (channel, kind, start, stop)
-    alarms : dict, channel -> ndarray (n,) of 0/1 (the alarm flags)
+    alarms : dict, residual name (channel or group) -> ndarray (n,) of 0/1 (the alarm flags)
     grace : float, s
 
     Returns
     -------
     faults : list of dict (channel, kind, start_s, stop_s, detected, detection_time_s,
-        detection_delay_s, isolated, monitored)
+        detection_delay_s, isolated, monitored, residual: the residual that monitors the channel)
     false_alarms : list of dict (residual, time_s)
     """
     time = np.asarray(time, dtype=float)
@@ -50,13 +66,14 @@ def detection_metrics(time, faults, alarms, grace):
     excused = {ch: excused_mask(time, faults, ch, grace) for ch in on}
     results = []
     for f in faults:
+        own = residual_of(f.channel, on)
         entry = {"channel": f.channel, "kind": f.kind, "start_s": f.start,
                  "stop_s": None if not np.isfinite(f.stop) else f.stop, "magnitude": f.magnitude,
-                 "monitored": f.channel in on, "detected": False, "detection_time_s": None,
-                 "detection_delay_s": None, "isolated": False}
+                 "monitored": own is not None, "residual": None if own is None else f"residual.{own}",
+                 "detected": False, "detection_time_s": None, "detection_delay_s": None, "isolated": False}
         window = (time >= f.start) & (time < f.stop + grace)
-        if f.channel in on:
-            hits = np.flatnonzero(window & on[f.channel])
+        if own is not None:
+            hits = np.flatnonzero(window & on[own])
             if hits.size:
                 t_det = float(time[hits[0]])
                 entry.update(detected=True, detection_time_s=t_det, detection_delay_s=t_det - f.start)

@@ -17,7 +17,7 @@ import shutil
 import sys
 import tempfile
 
-from harness.closed_loop import FMU_FILES, closed_loop_wiring, trim_references
+from harness.closed_loop import FMU_FILES, closed_loop_wiring, fdi_key, trim_references
 from harness.master import Master
 from harness.metrics import detection_metrics
 from harness.report import write_plots, write_summary, write_timeseries
@@ -106,10 +106,11 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "lateral": "lateral_controller",
-                "fdi": "fdi_filter_bank"}
+                "fdi": "fdi_filter_bank", "fdi_full": "fdi_full_bank"}
     known = {s.key for s in FMU_SPECS}
-    if spec_key["fdi"] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES["fdi"])):
-        keys.append("fdi")
+    fdi = fdi_key(scenario)
+    if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
+        keys.append(fdi)
     missing = [k for k in keys if not os.path.isfile(os.path.join(fmu_dir, FMU_FILES[k]))]
     if missing and build_missing:
         buildable = [spec_key[k] for k in missing if spec_key[k] in known]
@@ -121,7 +122,7 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     for k in keys:
         path = os.path.join(fmu_dir, FMU_FILES[k])
         if not os.path.isfile(path):
-            if k == "fdi":
+            if k in ("fdi", "fdi_full"):
                 continue
             raise ScenarioError(f"controller: {path} is missing (build it with python -m fmus build)"
                                 if k in ("hinf", "gain_scheduled") else
@@ -174,7 +175,7 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     paths = locate_fmus(scenario, fmu_dir, build_missing, log)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "lateral": "lateral", "fdi": "fdi"}
+                   "gain_scheduled": "controller", "lateral": "lateral", "fdi": "fdi", "fdi_full": "fdi"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
@@ -196,7 +197,8 @@ def run_scenario(scenario, out_dir, fmu_dir=DEFAULT_FMU_DIR, progress=True, buil
     simulated = float(result.time[-1] - result.time[0]) if len(result.time) > 1 else 0.0
     summary = {
         "scenario": scenario.name, "description": scenario.description, "aircraft": scenario.aircraft,
-        "controller": scenario.controller, "lateral_controller": scenario.lateral_controller, "status": "completed" if result.failure is None else "failed",
+        "controller": scenario.controller, "lateral_controller": scenario.lateral_controller,
+        "fdi_bank": scenario.fdi_bank, "status": "completed" if result.failure is None else "failed",
         "failure": result.failure,
         "trim": point.as_dict() | {"x": None, "u": None, "state_names": None, "input_names": None},
         "faults": faults, "false_alarms": false_alarms, "thresholds": thresholds,

@@ -30,6 +30,8 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop = 70.0                    # s, > start (optional: never)
     magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
     [fdi]                          # optional
+    bank = "longitudinal"          # optional: "longitudinal" (default, elevator and thrust) or "full"
+                                   # (all seven channels in the groups Proposition 4 can isolate)
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
     grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
 
@@ -51,6 +53,7 @@ COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4
 DEFAULT_SQUARE_PERIOD = 20.0
 DEFAULT_GRACE = 5.0
+FDI_BANKS = ("longitudinal", "full")
 
 
 class ScenarioError(ValueError):
@@ -110,6 +113,7 @@ class Scenario:
     substeps: int = 1
     thresholds: dict = field(default_factory=dict)
     grace: float = DEFAULT_GRACE
+    fdi_bank: str = "longitudinal"
     description: str = ""
 
     @property
@@ -127,7 +131,7 @@ TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "contro
 TRIM_KEYS = {"speed", "altitude", "gamma"}
 COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
 FAULT_KEYS = {"channel", "kind", "start", "stop", "magnitude"}
-FDI_KEYS = {"thresholds", "grace"}
+FDI_KEYS = {"thresholds", "grace", "bank"}
 
 
 def load_scenario(path):
@@ -283,8 +287,9 @@ def parse_scenario(raw, default_name="scenario"):
     for key in thresholds:
         checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
+    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="longitudinal")
 
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
                     commands=commands, faults=faults, controller=controller, lateral_controller=lateral,
                     substeps=substeps,
-                    thresholds=checked, grace=grace, description=description)
+                    thresholds=checked, grace=grace, fdi_bank=fdi_bank, description=description)

@@ -219,6 +219,8 @@ class ProjectSlave(Fmi2Slave):
     """
 
     author = "aircraft-lpv-fdi"
+    #: FMI variableNamingConvention; "flat" lets names carry characters such as "+" (group residuals)
+    naming_convention = "structured"
     license = "MIT"
     version = "1"
 
@@ -519,6 +521,7 @@ class ProjectSlave(Fmi2Slave):
         """FMI 2.0 model description with units, dependencies and initial unknowns (see module doc)."""
         root = super().to_xml(model_options or {})
         root.attrib.pop("generationDateAndTime", None)
+        root.set("variableNamingConvention", self.naming_convention)
         names = {vr: v.name for vr, v in self.vars.items()}
         index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
         inputs = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input]

@@ -1,0 +1,82 @@
+"""Scheduling of the full-model FDI bank: rho from the measured state and the nominal actuator outputs.
+
+The full-model FDI model (:mod:`design.fdi.full_model`) is
+
+    x' = A_ref x + rho * 1 + sum_g L_g v_g,    y = x,
+    x = [V, alpha, beta, p, q, r, phi, theta],   rho = f(x, h, u) - A_ref x
+
+with f the rigid-body equations of :mod:`models.rigid_body` (the plant's
+own code) at the measured state and altitude and the nominal actuator
+outputs u (thrust, six surfaces), and A_ref their Jacobian at the reference
+trim. Each rho_i multiplies the fictitious input (held at 1) in row i of B:
+the model is exact for the healthy aircraft, longitudinal and lateral
+motion together (no wings-level assumption). The filter holds rho over a
+communication step; A_ref x keeps the linear part inside the exact
+zero-order hold.
+
+May import: ``models`` only (the full-model FDI FMU carries this module).
+"""
+import math
+
+from models.aircraft_data import load_aircraft
+from models.rigid_body import IDX, RigidBodyModel
+
+STATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta")
+STATE_UNITS = ("m/s", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad", "rad")
+CHANNEL_INPUTS = ("thrust", "elevator", "right_aileron", "left_aileron", "right_flap", "left_flap", "rudder")
+KIND = "rigid-body-remainder"
+
+
+class FullSchedulingError(ValueError):
+    """A scheduling block or a signal the full-model scheduling cannot use; the message names it."""
+
+
+class FullScheduling:
+    """rho = f(x, h, u) - A_ref x for the full-model FDI bank.
+
+    Parameters
+    ----------
+    block : dict, the model file's ``scheduling`` block: ``kind`` (``rigid-body-remainder``),
+        ``aircraft``, ``inertia_set`` (optional), ``A_ref`` (8 x 8, rows and columns :data:`STATES`)
+    """
+
+    def __init__(self, block):
+        if block.get("kind") != KIND:
+            raise FullSchedulingError(f"scheduling.kind: expected {KIND!r}, got {block.get('kind')!r}")
+        try:
+            self.rigid_body = RigidBodyModel(load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set")))
+            A = [[float(v) for v in row] for row in block["A_ref"]]
+        except KeyError as err:
+            raise FullSchedulingError(f"scheduling.{err.args[0]}: missing") from None
+        if len(A) != len(STATES) or any(len(row) != len(STATES) for row in A):
+            raise FullSchedulingError(f"scheduling.A_ref: expected {len(STATES)} x {len(STATES)}")
+        self.A_ref = A
+        self._rows = [IDX[s] for s in STATES]
+        self._h = IDX["h"]
+
+    def values(self, y, h, u):
+        """rho as a list of 8 floats.
+
+        Parameters
+        ----------
+        y : sequence (8,), the measured state in :data:`STATES` order (m/s, rad, rad/s)
+        h : float, altitude (m)
+        u : sequence (7,), thrust (N) and the six surface deflections (rad), :data:`CHANNEL_INPUTS` order
+
+        Raises
+        ------
+        FullSchedulingError
+            V <= 0 or a non-finite signal.
+        """
+        if not (y[0] > 0.0 and all(math.isfinite(v) for v in y) and math.isfinite(h)):
+            raise FullSchedulingError(f"scheduling: needs finite signals and V > 0, got y={list(y)!r}, h={h!r}")
+        x = [0.0] * 12
+        for i, v in zip(self._rows, y):
+            x[i] = float(v)
+        x[self._h] = float(h)
+        f = self.rigid_body.rates(x, [float(v) for v in u])
+        out = []
+        for k, i in enumerate(self._rows):
+            row = self.A_ref[k]
+            out.append(f[i] - sum(a * v for a, v in zip(row, y)))
+        return out

@@ -7,12 +7,15 @@ run        co-simulate one scenario through the FMUs; writes DIR/timeseries.csv,
 check      read a scenario and check its wiring without running it
 hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
            fmi-sim) and compare them with the harness
+fault-table  the full-model FDI bank over seven channels x four fault kinds (and two fault-free
+           manoeuvres): detection, isolation, delay, other residuals against their thresholds
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
 midway (the files hold what was logged, the line says why).
 """
 import argparse
+import os
 import sys
 
 
@@ -33,7 +36,7 @@ def cmd_check(args):
     scenario = load_scenario(args.scenario)
     _, _, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
-    inst = {"hinf": "controller", "gain_scheduled": "controller"}
+    inst = {"hinf": "controller", "gain_scheduled": "controller", "fdi_full": "fdi"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
     wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)
@@ -79,6 +82,22 @@ def host_stop_time(text):
     return value
 
 
+def cmd_fault_table(args):
+    from harness.fault_table import KINDS, run_table, write_table
+    from models.faults import CHANNELS
+    for name, given, known in (("channels", args.channels, CHANNELS), ("kinds", args.kinds, KINDS)):
+        bad = [v for v in given or () if v not in known]
+        if bad:
+            raise ValueError(f"{name}: {bad[0]!r} is not one of {', '.join(known)}")
+    rows, thresholds = run_table(args.output, args.fmus, args.channels or CHANNELS, args.kinds or KINDS,
+                                 nominal=not args.no_nominal, progress=not args.quiet)
+    files = write_table(rows, thresholds, args.output)
+    with open(files[0]) as fh:
+        print(fh.read(), end="")
+    print(f"wrote {', '.join(os.path.basename(f) for f in files)} in {args.output}")
+    return 0
+
+
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
@@ -104,6 +123,14 @@ def build_parser():
     p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")
     p.add_argument("--fmucontainer", default=None, help="fmu-manipulation-toolbox fmucontainer (default: on PATH)")
     p.set_defaults(func=cmd_hosts)
+    p = sub.add_parser("fault-table", help="full-model FDI bank: seven channels x four fault kinds")
+    p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("--channels", nargs="+", default=None, help="subset of the channels (default all seven)")
+    p.add_argument("--kinds", nargs="+", default=None, help="subset of the fault kinds (default all four)")
+    p.add_argument("--no-nominal", action="store_true", help="skip the two fault-free runs")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_fault_table)
     return parser
 
 

@@ -34,9 +34,13 @@ of the middle of the step, to second order: y and h extrapolated from the
 previous point (1.5 y_k - 0.5 y_k-1; y_k on the first step), and, with
 ``use_commands``, the mean of the nominal actuator outputs at t and t + h
 (they step first, like the plant; the commands are held, and f is affine in
-u). With y and u simply held at t (first order) the nominal residual peaks
-of a heading and flight-path manoeuvre were 14 (aileron group) and 2-5
-(thrust, flap group) times larger. w(0) = P x(0), so the residuals start at zero.
+u). With y and u simply held at t (first order) the fault-free residual
+peaks of heading steps with a flight-path square wave (60 s) were 0.074 N
+(thrust), 1.1e-3 rad (flap group), 1.2e-2 rad (aileron group) and 6.5e-4
+rad (rudder); with the mid-step values 1.2e-3 N, 6.8e-5, 4.1e-4 and
+6.4e-5 rad. w(0) = P x(0) and the nominal actuators at the measured
+outputs, from the inputs set during initialisation mode (the residuals start
+at zero; outputs read in initialisation mode already use that state).
 """
 from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
 from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
@@ -98,6 +102,7 @@ class FdiFullBankFmu(Fmi2Slave):
         self._cmd = slice(self._n_y + 8, self._n_y + 15)
         self.substeps = 1
         self.use_commands = True
+        self._initializing = False
         self.faults = list(self.bank.faults)
         self.thresholds = [DEFAULT_THRESHOLD.get(f, THRESHOLD_FALLBACK) for f in self.faults]
         n = self.bank.n_w
@@ -155,6 +160,8 @@ class FdiFullBankFmu(Fmi2Slave):
     def _compute_point(self):
         """[residual..., alarm...] at the current inputs and state; fills _z[n:] = [y; 1] and _coef[1:] = rho."""
         v = self.inputs
+        if self._initializing:          # initialisation mode: the state follows the inputs set so far
+            self._initial_state()
         y = v[:self._n_y]
         rho = self.scheduling.values(y, v[self._h_i], self._u())
         self._z[self.bank.n_w:] = y + [1.0]
@@ -171,12 +178,21 @@ class FdiFullBankFmu(Fmi2Slave):
         bad = self.first_nonfinite_input()
         if bad is not None:
             self.fail_setup(f"input {bad[0]}: {bad[1]!r} is not a finite number at initialisation")
+        self._initial_state()
+        self._initializing = False
+        self.point.invalidate()
+        self.check_project_code()
+
+    def enter_initialization_mode(self):
+        self._initializing = True
+        self.point.invalidate()
+
+    def _initial_state(self):
+        """w = P x and the nominal actuators at the measured outputs, from the current inputs."""
         self.w[:] = self.bank.initial_state(np.array(self.inputs[:self._n_y]))
         meas = self.inputs[self._meas]
         self.nominal.reset(meas[0], meas[1:])
         self._previous = None
-        self.point.invalidate()
-        self.check_project_code()
 
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):

@@ -97,7 +97,7 @@ FMU_SPECS = (
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
     FmuSpec("fdi_full_bank", "fdi_full_bank_fmu.py", "FdiFullBankFmu",
-            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/nominal_actuators.py"),
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py", "pythonfmu/nominal_actuators.py"),
             design_modules=("fdi/filter_bank.py", "fdi/full_scheduling.py"),
             artifacts=(("fdi_full_filters.json", "fdi_full_filters.json"),
                        ("fdi_full_model.json", "fdi_full_model.json")),

@@ -38,13 +38,16 @@ class FullScheduling:
     ----------
     block : dict, the model file's ``scheduling`` block: ``kind`` (``rigid-body-remainder``),
         ``aircraft``, ``inertia_set`` (optional), ``A_ref`` (8 x 8, rows and columns :data:`STATES`)
+    rigid_body : RigidBodyModel of that aircraft, optional (default: built from the block's aircraft data;
+        an FMU passes the one it shares between its instances)
     """
 
-    def __init__(self, block):
+    def __init__(self, block, rigid_body=None):
         if block.get("kind") != KIND:
             raise FullSchedulingError(f"scheduling.kind: expected {KIND!r}, got {block.get('kind')!r}")
         try:
-            self.rigid_body = RigidBodyModel(load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set")))
+            self.rigid_body = rigid_body if rigid_body is not None else RigidBodyModel(
+                load_aircraft(block["aircraft"], inertia_set=block.get("inertia_set")))
             A = [[float(v) for v in row] for row in block["A_ref"]]
         except KeyError as err:
             raise FullSchedulingError(f"scheduling.{err.args[0]}: missing") from None

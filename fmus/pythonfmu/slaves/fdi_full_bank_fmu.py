@@ -42,18 +42,15 @@ rad (rudder); with the mid-step values 1.2e-3 N, 6.8e-5, 4.1e-4 and
 outputs, from the inputs set during initialisation mode (the residuals start
 at zero; outputs read in initialisation mode already use that state).
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.shared_models import aircraft_plant
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 import numpy as np
 
 from design.fdi.filter_bank import FilterBank
 from design.fdi.full_scheduling import STATES, FullScheduling
 from fmus.pythonfmu.nominal_actuators import NominalActuators
-from models.aircraft_data import load_aircraft
-from models.plant import SURFACES, AircraftPlant
+from models.plant import SURFACES
 
 #: Default alarm thresholds (N for thrust, rad otherwise), measured, not designed, for the bank that
 #: ``python -m fmus build`` designs (decay rate 1 1/s): see docs/fmus_and_harness.md, "Full-model FDI bank".
@@ -66,7 +63,7 @@ UNITS = {"V": "m/s", "alpha": "rad", "beta": "rad", "p": "rad/s", "q": "rad/s", 
          "theta": "rad", "h": "m"}
 
 
-class FdiFullBankFmu(Fmi2Slave):
+class FdiFullBankFmu(ProjectSlave):
     """Full-model geometric FDI filter bank, seven channels in isolable groups (pythonfmu slave)."""
 
     description = ("Geometric LPV FDI filter bank on the full rigid-body model (Szaszi et al.): one residual per "
@@ -78,12 +75,12 @@ class FdiFullBankFmu(Fmi2Slave):
         bank = self.load_json_resource("artifacts", "fdi_full_filters.json")
         model = self.load_json_resource("artifacts", "fdi_full_model.json")
         self.bank = FilterBank(bank)
-        self.scheduling = FullScheduling(model["scheduling"])
+        block = model["scheduling"]
+        plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # shared data and aerodynamics
+        self.scheduling = FullScheduling(block, rigid_body=plant.rigid_body)
         if list(bank.get("outputs", model["outputs"])) != list(STATES):
             raise ValueError(f"outputs: the full-model bank measures {', '.join(STATES)}")
         fault_units = {f["name"]: f.get("units", "1") for f in model["faults"]}
-        plant = AircraftPlant(load_aircraft(model["scheduling"]["aircraft"],
-                                            inertia_set=model["scheduling"].get("inertia_set")))
         self.nominal = NominalActuators(plant)
         ref = model.get("reference", {})
         x_ref = ref.get("x", [25.0] + [0.0] * 11)

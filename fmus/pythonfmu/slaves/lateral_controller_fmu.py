@@ -20,10 +20,7 @@ outputs of those names), ``heading_ref``, ``roll_ref`` (rad); parameters
 h)`` integrates z by z + (phi - phi_cmd) h with the inputs of t (exact for
 held inputs), clipped to the file's integrator limit.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave as Fmi2Slave
-from fmus.pythonfmu.slave_base import VectorOutput, keep_module_globals
-
-keep_module_globals(globals())     # pythonfmu 0.7.0 reference-count workaround, see fmus.pythonfmu.slave_base
+from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 from design.control.lateral_law import LateralLaw
 
@@ -38,7 +35,7 @@ OUTPUTS = (("right_aileron_cmd", "rad", "right aileron command (trim - a)"),
 TRIM = ("right_aileron", "left_aileron", "rudder")
 
 
-class LateralControllerFmu(Fmi2Slave):
+class LateralControllerFmu(ProjectSlave):
     """Scheduled lateral-directional controller (pythonfmu slave)."""
 
     description = ("Lateral-directional controller: heading hold -> bank command, bank hold with integral "

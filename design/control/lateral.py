@@ -211,6 +211,7 @@ def _complex_list(z):
 # ---------------------------------------------------------------------- command line
 def add_lateral_parser(subparsers):
     from design.common.cli_types import finite_number
+    from design.common.output_paths import output_file
     p = subparsers.add_parser("lateral", help="scheduled lateral-directional controller (roll/heading hold, yaw "
                                               "damping) -> JSON")
     p.add_argument("--aircraft", default="faser")
@@ -221,7 +222,7 @@ def add_lateral_parser(subparsers):
     p.add_argument("--n-speeds", dest="n_grid_speeds", type=int, default=8, help="schedule points in V (default 8)")
     p.add_argument("--n-altitudes", type=int, default=4, help="schedule points in h (default 4)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("-o", "--output", required=True, help="controller file (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="controller file (JSON)")
     p.set_defaults(func=run_lateral_command)
     return p
 

@@ -263,12 +263,13 @@ def format_isolation(model_dict):
 # ---------------------------------------------------------------------- command line
 def add_fdi_full_model_parser(subparsers):
     from design.common.cli_types import finite_number
+    from design.common.output_paths import output_file
     p = subparsers.add_parser("fdi-full-model", help="full-model FDI model of all seven channels, grouped by "
                                                      "Proposition 4 -> JSON")
     p.add_argument("--aircraft", default="faser")
     p.add_argument("--speed", type=finite_number, default=DEFAULT_REFERENCE["speed"], help="reference trim, m/s")
     p.add_argument("--altitude", type=finite_number, default=DEFAULT_REFERENCE["altitude"], help="reference trim, m")
-    p.add_argument("-o", "--output", required=True, help="model file (JSON)")
+    p.add_argument("-o", "--output", type=output_file, required=True, help="model file (JSON)")
     p.set_defaults(func=run_fdi_full_model_command)
     return p
 

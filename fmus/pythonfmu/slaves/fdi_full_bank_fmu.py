@@ -167,6 +167,7 @@ class FdiFullBankFmu(ProjectSlave):
         return r + [abs(rk) > thr for rk, thr in zip(r, self.thresholds)]
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             self.fail_setup(f"substeps: must be an integer >= 1, got {self.substeps!r}")
         for f, thr in zip(self.faults, self.thresholds):

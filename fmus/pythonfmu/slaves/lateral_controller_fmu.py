@@ -77,6 +77,7 @@ class LateralControllerFmu(ProjectSlave):
         return [float(ra), float(la), float(rud), float(self.u["phi"] - e), bool(clipped)]
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         self.outputs.invalidate()
         self.check_project_code()
 

@@ -20,7 +20,8 @@ def _build(root, cwd):
                            "--artifacts", os.path.join(root, "design")], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr.count("missing, running: python -m design") == 4      # all four designs ran
+    from fmus.components import DESIGN_STEPS
+    assert proc.stderr.count("missing, running: python -m design") == len(DESIGN_STEPS)   # every design ran
     out = {}
     for sub in ("design", "fmus"):
         folder = os.path.join(root, sub)

@@ -18,7 +18,7 @@ import shutil
 import sys
 import tempfile
 
-from harness.closed_loop import FMU_FILES, closed_loop_wiring, trim_references
+from harness.closed_loop import FMU_FILES, closed_loop_wiring, fdi_key, trim_references
 from harness.master import Master
 from harness.metrics import detection_metrics
 from harness.report import write_plots, write_summary, write_timeseries
@@ -154,7 +154,7 @@ def check_run_size(scenario, wiring):
 def reference_function(scenario, trim_outputs):
     """t -> {"<signal>_ref": value}: trim value plus the scenario's commands (speed_ref uses V)."""
     base = trim_references(trim_outputs)
-    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"))
+    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"), ("heading_ref", "heading"), ("roll_ref", "roll"))
 
     def sources(t):
         values = dict(base)
@@ -192,12 +192,14 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
         fmu_dir = default_fmu_dir(scenario.aircraft)
     _check_fmu_aircraft(scenario, fmu_dir)
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
+    keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "envelope": "envelope_controller",
-                "fdi": "fdi_filter_bank"}
+                "lateral": "lateral_controller", "fdi": "fdi_filter_bank", "fdi_full": "fdi_full_bank"}
     known = {s.key for s in FMU_SPECS}
-    if spec_key["fdi"] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES["fdi"])):
-        keys.append("fdi")
+    fdi = fdi_key(scenario)
+    if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
+        keys.append(fdi)
     missing = [k for k in keys if not os.path.isfile(os.path.join(fmu_dir, FMU_FILES[k]))]
     if missing and build_missing:
         buildable = [spec_key[k] for k in missing if spec_key[k] in known]
@@ -209,10 +211,12 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     for k in keys:
         path = os.path.join(fmu_dir, FMU_FILES[k])
         if not os.path.isfile(path):
-            if k == "fdi":
+            if k in ("fdi", "fdi_full"):
                 continue
             raise ScenarioError(f"controller: {path} is missing (build it with python -m fmus build)"
-                                if k in ("hinf", "gain_scheduled", "envelope") else f"{k}: {path} is missing")
+                                if k in ("hinf", "gain_scheduled", "envelope") else
+                                f"lateral_controller: {path} is missing (build it with python -m fmus build)"
+                                if k == "lateral" else f"{k}: {path} is missing")
         paths[k] = path
     return paths
 
@@ -351,7 +355,8 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
     plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "envelope": "controller", "fdi": "fdi"}
+                   "gain_scheduled": "controller", "envelope": "controller", "lateral": "lateral", "fdi": "fdi",
+                   "fdi_full": "fdi"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
@@ -376,7 +381,8 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
     simulated = float(result.time[-1] - result.time[0]) if len(result.time) > 1 else 0.0
     summary = {
         "scenario": scenario.name, "description": scenario.description, "aircraft": scenario.aircraft,
-        "controller": scenario.controller, "status": result.status,
+        "controller": scenario.controller, "lateral_controller": scenario.lateral_controller,
+        "fdi_bank": scenario.fdi_bank, "status": result.status,
         "failure": result.failure, "fmu_closing": result.closing,
         "trim": point.as_dict() | {"x": None, "u": None, "state_names": None, "input_names": None},
         "faults": faults, "false_alarms": false_alarms,

@@ -8,13 +8,15 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop_time = 120.0              # s, > 0
     step_size = 0.01               # s, communication step, > 0, <= stop_time
     controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "envelope", "open_loop"
+    lateral_controller = true      # optional: the scheduled lateral controller FMU (roll/heading hold,
+                                   # yaw damping); default: true when a heading or roll command is given
     substeps = 1                   # optional: RK4 steps of the aircraft per communication step
     [trim]
     speed = 25.0                   # m/s
     altitude = 100.0               # m
     gamma = 0.0                    # rad, optional
     [[command]]                    # zero or more; added to the trim value of the signal
-    signal = "gamma"               # "gamma" (rad) or "speed" (m/s)
+    signal = "gamma"               # "gamma" (rad), "speed" (m/s), "heading" or "roll" (rad; lateral controller)
     shape = "square"               # "step": amplitude for start <= t < stop;
                                    # "square": +amplitude / -amplitude alternating every period / 2
     start = 25.0                   # s
@@ -28,6 +30,8 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop = 70.0                    # s, > start (optional: never)
     magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
     [fdi]                          # optional
+    bank = "longitudinal"          # optional: "longitudinal" (default, elevator and thrust) or "full"
+                                   # (all seven channels in the groups Proposition 4 can isolate)
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
     grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
 
@@ -43,7 +47,8 @@ from dataclasses import dataclass, field
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
 
 CONTROLLERS = ("hinf", "gain_scheduled", "envelope", "open_loop")
-COMMAND_SIGNALS = ("gamma", "speed")
+COMMAND_SIGNALS = ("gamma", "speed", "heading", "roll")
+LATERAL_SIGNALS = ("heading", "roll")
 COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4
 DEFAULT_SQUARE_PERIOD = 20.0
@@ -51,6 +56,7 @@ DEFAULT_GRACE = 5.0
 #: Most communication steps a scenario may ask for (checked before anything runs; the memory a run's
 #: time series needs is checked against harness.run.MEMORY_BUDGET once the logged signals are known).
 MAX_STEPS = 10 ** 9
+FDI_BANKS = ("longitudinal", "full")
 
 
 class ScenarioError(ValueError):
@@ -112,9 +118,11 @@ class Scenario:
     commands: list = field(default_factory=list)
     faults: list = field(default_factory=list)
     controller: str = "hinf"
+    lateral_controller: bool = False
     substeps: int = 1
     thresholds: dict = field(default_factory=dict)
     grace: float = DEFAULT_GRACE
+    fdi_bank: str = "longitudinal"
     description: str = ""
 
     @property
@@ -127,12 +135,12 @@ class Scenario:
         return trim_value + sum(c.value(t) for c in self.commands if c.signal == signal)
 
 
-TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "substeps",
+TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "lateral_controller", "substeps",
             "trim", "command", "fault", "fdi"}
 TRIM_KEYS = {"speed", "altitude", "gamma"}
 COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
 FAULT_KEYS = {"channel", "kind", "start", "stop", "magnitude"}
-FDI_KEYS = {"thresholds", "grace"}
+FDI_KEYS = {"thresholds", "grace", "bank"}
 
 
 def load_scenario(path):
@@ -291,6 +299,20 @@ def parse_scenario(raw, default_name="scenario"):
                                 f"{str(err).split(': ', 1)[-1]}") from None
         faults.append(spec)
 
+    lateral_commands = sorted({c.signal for c in commands if c.signal in LATERAL_SIGNALS})
+    lateral = raw.get("lateral_controller", bool(lateral_commands))
+    if not isinstance(lateral, bool):
+        raise ScenarioError(f"lateral_controller: must be true or false, got {lateral!r}")
+    if lateral_commands and not lateral:
+        raise ScenarioError(f"lateral_controller: a {lateral_commands[0]} command needs the lateral controller "
+                            "(remove lateral_controller = false)")
+    if len(lateral_commands) > 1:
+        raise ScenarioError("command: heading and roll commands cannot be mixed (roll commands switch the "
+                            "heading hold off)")
+    if lateral and controller == "gain_scheduled":
+        raise ScenarioError("lateral_controller: the gain-scheduled regulator drives the ailerons and the rudder "
+                            "itself; use controller = \"hinf\" or \"open_loop\" with the lateral controller")
+
     fdi = raw.get("fdi", {})
     _unknown_keys(fdi, FDI_KEYS, "fdi.")
     thresholds = fdi.get("thresholds", {})
@@ -300,7 +322,9 @@ def parse_scenario(raw, default_name="scenario"):
     for key in thresholds:
         checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
+    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="longitudinal")
 
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
-                    commands=commands, faults=faults, controller=controller, substeps=substeps,
-                    thresholds=checked, grace=grace, description=description)
+                    commands=commands, faults=faults, controller=controller, lateral_controller=lateral,
+                    substeps=substeps,
+                    thresholds=checked, grace=grace, fdi_bank=fdi_bank, description=description)

@@ -104,6 +104,10 @@ FMU_SPECS = (
             design_modules=("fdi/filter_bank.py", "fdi/model.py", "fdi/stabilizer_lpv.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
+    FmuSpec("environment", "environment_fmu.py", "EnvironmentFmu",
+            description="Dryden turbulence and steady wind (the aircraft's wind inputs)"),
+    FmuSpec("sensors", "sensors_fmu.py", "SensorsFmu",
+            description="sensor models: noise, bias, quantisation, sample rate"),
 )
 
 

@@ -36,11 +36,12 @@ def cmd_check(args):
         args.fmus = default_fmu_dir(scenario.aircraft)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
     check_design_region(scenario, paths)
-    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
+    plant, _, initial, hold, trim_outputs = trim_scenario(scenario)
     inst = {"hinf": "controller", "gain_scheduled": "controller", "envelope": "controller"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
-    wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs,
+                                span=plant.data.b)
     plan = check_wiring(wiring, mds)
     print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
           f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")

@@ -6,6 +6,8 @@ Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
     aircraft    AircraftFmu        initial state = the scenario's trim
     controller  HinfControllerFmu | GainScheduledControllerFmu   (absent for "open_loop")
     fdi         FdiFilterBankFmu   (when its FMU exists)
+    environment EnvironmentFmu     (when the scenario has a [wind] table)
+    sensors     SensorsFmu         (when the scenario has a [sensors] table)
 
 Connections:
 
@@ -18,6 +20,11 @@ Connections:
   name;
 * FDI filter bank inputs <- the aircraft output or controller output of
   the same name;
+* ``environment.wind.<x>`` -> ``aircraft.wind.<x>`` (without an environment
+  the aircraft's wind inputs are held at 0: calm air);
+* with sensors, ``aircraft.<s>`` -> ``sensors.true.<s>`` for every sensed
+  signal, and every controller or filter bank input ``<s>`` comes from
+  ``sensors.<s>`` (the measurement) instead of ``aircraft.<s>``;
 * aircraft commands no FMU drives are held at their trim value (constants);
 * every parameter ``trim.<signal>`` of any instance (the operating point of
   the H-infinity controller and of the gain-scheduled regulator) is set to
@@ -26,13 +33,15 @@ Connections:
 
 Logged columns: every aircraft output under its own name, the controller's
 references and outputs, ``fault.<ch>`` (the injector's ``<ch>.active``
-truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``.
+truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``;
+with an environment ``wind.<x>``, with sensors ``measured.<s>``.
 """
 import math
 import os
 
 from harness.wiring import Connection, Port, Wiring, WiringError
 from models.faults import FAULT_KINDS
+from models.turbulence import LEVELS as TURBULENCE_LEVELS
 
 FMU_FILES = {
     "aircraft": "AircraftFmu.fmu",
@@ -41,6 +50,8 @@ FMU_FILES = {
     "gain_scheduled": "GainScheduledControllerFmu.fmu",
     "envelope": "EnvelopeControllerFmu.fmu",
     "fdi": "FdiFilterBankFmu.fmu",
+    "environment": "EnvironmentFmu.fmu",
+    "sensors": "SensorsFmu.fmu",
 }
 FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")
 NEVER = 1e9
@@ -97,7 +108,7 @@ def trim_references(trim_outputs):
 
 
 def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hold_commands, fdi_parameters=None,
-                       trim_outputs=None):
+                       trim_outputs=None, span=1.0):
     """The Wiring of a scenario.
 
     Parameters
@@ -109,6 +120,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     hold_commands : dict, aircraft command name -> trim value
     fdi_parameters : dict, FDI FMU parameter -> value (thresholds), optional
     trim_outputs : dict, aircraft output -> value at the trim, optional (see :func:`operating_point`)
+    span : float, m, the aircraft's wing span (the environment's rotational gusts)
 
     Returns
     -------
@@ -119,6 +131,9 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         instances.append("controller")
     if "fdi" in model_descriptions:
         instances.append("fdi")
+    for optional in ("environment", "sensors"):
+        if optional in model_descriptions:
+            instances.append(optional)
     fmus = {}
     for inst in instances:
         key = scenario.controller if inst == "controller" else inst
@@ -137,13 +152,45 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         for f in FAULT_FIELDS:
             w.connections.append(Connection(Port("faults", f"{ch}.{f}"), Port("aircraft", f"fault.{ch}.{f}")))
     aircraft_out = outputs("aircraft")
+    wind_inputs = [n for n in inputs("aircraft") if n.startswith("wind.")]
+    if "environment" in fmus:
+        env_out = set(outputs("environment"))
+        for name in wind_inputs:
+            if name in env_out:
+                w.connections.append(Connection(Port("environment", name), Port("aircraft", name)))
+        wind = scenario.wind
+        env = {"seed": scenario.seed, "turbulence.level": TURBULENCE_LEVELS.index(wind.turbulence),
+               "turbulence.airspeed": scenario.trim.speed, "turbulence.altitude": max(scenario.trim.altitude, 0.0),
+               "turbulence.span": span, "steady.north": wind.north, "steady.east": wind.east,
+               "steady.down": wind.down}
+        for p, v in env.items():
+            w.parameters[Port("environment", p)] = v
+    else:
+        for name in wind_inputs:
+            w.constants[Port("aircraft", name)] = 0.0
+    measured = {}          # signal -> Port it is read from by the controller and the filter bank
+    if "sensors" in fmus:
+        sensed = set(outputs("sensors"))
+        for name in aircraft_out:
+            if name in sensed:
+                w.connections.append(Connection(Port("aircraft", name), Port("sensors", f"true.{name}")))
+                measured[name] = Port("sensors", name)
+        w.parameters[Port("sensors", "seed")] = scenario.seed
+        for name, settings in scenario.sensors.items():
+            for f, v in settings.items():
+                if f"{name}.{f}" in names["sensors"]:
+                    w.parameters[Port("sensors", f"{name}.{f}")] = v
+
+    def measurement(name):
+        return measured.get(name, Port("aircraft", name))
+
     driven = set()
     if "controller" in fmus:
         for name in inputs("controller"):
             if name.endswith("_ref"):
                 w.sources[Port("controller", name)] = name
             else:
-                w.connections.append(Connection(Port("aircraft", name), Port("controller", name)))
+                w.connections.append(Connection(measurement(name), Port("controller", name)))
         for name in outputs("controller"):
             if name in names["aircraft"]:
                 w.connections.append(Connection(Port("controller", name), Port("aircraft", name)))
@@ -157,7 +204,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
             if name in controller_out:
                 w.connections.append(Connection(Port("controller", name), Port("fdi", name)))
             elif name in aircraft_out:
-                w.connections.append(Connection(Port("aircraft", name), Port("fdi", name)))
+                w.connections.append(Connection(measurement(name), Port("fdi", name)))
             elif name in hold_commands:
                 w.constants[Port("fdi", name)] = hold_commands[name]
             # anything else stays unconnected: check_wiring names it
@@ -188,4 +235,8 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in channels]
     if "fdi" in fmus:
         w.logs += [(n, Port("fdi", n)) for n in outputs("fdi")]
+    if "environment" in fmus:
+        w.logs += [(n, Port("environment", n)) for n in outputs("environment")]
+    if "sensors" in fmus:
+        w.logs += [(f"measured.{n}", port) for n, port in measured.items()]
     return w

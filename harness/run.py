@@ -132,9 +132,11 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
         fmu_dir = default_fmu_dir(scenario.aircraft)
     _check_fmu_aircraft(scenario, fmu_dir)
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
+    keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "envelope": "envelope_controller",
-                "fdi": "fdi_filter_bank"}
+                "fdi": "fdi_filter_bank",
+                "environment": "environment", "sensors": "sensors"}
     known = {s.key for s in FMU_SPECS}
     if spec_key["fdi"] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES["fdi"])):
         keys.append("fdi")
@@ -250,13 +252,14 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
     plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "envelope": "controller", "fdi": "fdi"}
+                   "gain_scheduled": "controller", "envelope": "controller", "fdi": "fdi", "environment": "environment", "sensors": "sensors"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
     if scenario.thresholds and "fdi" not in mds:
         raise ScenarioError("fdi.thresholds: no FDI filter bank FMU to apply them to")
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs,
+                                span=plant.data.b)
     plan = check_wiring(wiring, mds)
 
     os.makedirs(out_dir, exist_ok=True)

@@ -30,6 +30,15 @@ Format (SI units; every key is checked, an unknown one is an error)::
     [fdi]                          # optional
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
     grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
+    seed = 0                       # optional, integer >= 0: the random streams of turbulence and sensors
+    [wind]                         # optional: adds the environment FMU (Dryden turbulence, steady wind)
+    turbulence = "moderate"        # "none" (default), "light", "moderate", "severe" (MIL-F-8785C)
+    north = 0.0                    # m/s, steady wind towards north (also east, down), default 0
+    [sensors]                      # optional: adds the sensors FMU between the aircraft and its users
+    noise = 1.0                    # scale of models.sensors.NOMINAL_NOISE_STD (0: no noise), default 1
+    [sensors.q]                    # optional, per measured signal (models.sensors.SENSED):
+    noise = 0.002                  # 1-sigma white noise (overrides noise scale x nominal)
+    bias = 0.001                   # constant bias; quantum = resolution; period = sample period (s)
 
 :func:`load_scenario` returns a :class:`Scenario`; a bad file raises
 :class:`ScenarioError` with one line naming the key (``fault[1].magnitude:
@@ -41,6 +50,8 @@ import tomllib
 from dataclasses import dataclass, field
 
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
+from models.sensors import FIELDS as SENSOR_FIELDS, NOMINAL_NOISE_STD, SENSED
+from models.turbulence import LEVELS as TURBULENCE_LEVELS
 
 CONTROLLERS = ("hinf", "gain_scheduled", "envelope", "open_loop")
 COMMAND_SIGNALS = ("gamma", "speed")
@@ -100,6 +111,15 @@ class FaultSpec:
 
 
 @dataclass
+class WindSpec:
+    """Steady wind (m/s, NED) and the Dryden turbulence level."""
+    turbulence: str = "none"
+    north: float = 0.0
+    east: float = 0.0
+    down: float = 0.0
+
+
+@dataclass
 class Scenario:
     name: str
     aircraft: str
@@ -113,6 +133,9 @@ class Scenario:
     thresholds: dict = field(default_factory=dict)
     grace: float = DEFAULT_GRACE
     description: str = ""
+    seed: int = 0
+    wind: object = None         # WindSpec or None (no environment FMU)
+    sensors: object = None      # {signal: {noise, bias, quantum, period}} or None (no sensors FMU)
 
     @property
     def n_steps(self):
@@ -125,11 +148,13 @@ class Scenario:
 
 
 TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "substeps",
-            "trim", "command", "fault", "fdi"}
+            "trim", "command", "fault", "fdi", "seed", "wind", "sensors"}
 TRIM_KEYS = {"speed", "altitude", "gamma"}
 COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
 FAULT_KEYS = {"channel", "kind", "start", "stop", "magnitude"}
 FDI_KEYS = {"thresholds", "grace"}
+WIND_KEYS = {"turbulence", "north", "east", "down"}
+SENSOR_KEYS = set(SENSOR_FIELDS)
 
 
 def load_scenario(path):
@@ -282,6 +307,34 @@ def parse_scenario(raw, default_name="scenario"):
         checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
 
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
+        raise ScenarioError(f"seed: must be an integer in [0, 2^31), got {seed!r}")
+    wind = None
+    if "wind" in raw:
+        w = raw["wind"]
+        _unknown_keys(w, WIND_KEYS, "wind.")
+        wind = WindSpec(_choice(w, "turbulence", TURBULENCE_LEVELS, "wind.", default="none"),
+                        *(_number(w, k, "wind.", default=0.0) for k in ("north", "east", "down")))
+    sensors = parse_sensors(raw["sensors"]) if "sensors" in raw else None
+
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
                     commands=commands, faults=faults, controller=controller, substeps=substeps,
-                    thresholds=checked, grace=grace, description=description)
+                    thresholds=checked, grace=grace, description=description, seed=seed, wind=wind,
+                    sensors=sensors)
+
+
+def parse_sensors(table):
+    """The ``[sensors]`` table -> {signal: {noise, bias, quantum, period}} for every signal of SENSED."""
+    _unknown_keys(table, {"noise"} | set(SENSED), "sensors.")
+    scale = _number(table, "noise", "sensors.", default=1.0, minimum=0.0)
+    out = {}
+    for name in SENSED:
+        entry = table.get(name, {})
+        where = f"sensors.{name}."
+        _unknown_keys(entry, SENSOR_KEYS, where)
+        out[name] = {"noise": _number(entry, "noise", where, default=scale * NOMINAL_NOISE_STD[name], minimum=0.0),
+                     "bias": _number(entry, "bias", where, default=0.0),
+                     "quantum": _number(entry, "quantum", where, default=0.0, minimum=0.0),
+                     "period": _number(entry, "period", where, default=0.0, minimum=0.0)}
+    return out

@@ -38,7 +38,7 @@ from .actuators import ActuatorBank, Engine
 from .atmosphere import G0, density
 from .faults import CHANNELS, ChannelFaults, HeldFaults
 from .propulsion import propulsion_for
-from .rigid_body import STATE_NAMES as RIGID_STATE_NAMES, RigidBodyModel
+from .rigid_body import STATE_NAMES as RIGID_STATE_NAMES, WIND_NAMES, RigidBodyModel
 
 SURFACES = CHANNELS[1:]
 SURFACE_STATE_NAMES = tuple("delta_" + s for s in SURFACES)
@@ -161,7 +161,7 @@ class AircraftPlant:
         return max(0.0, self.propulsion.max_thrust(float(x[0]), density(float(x[9]))))
 
     # ------------------------------------------------------------------ dynamics
-    def derivatives(self, x, commands, faults=None, max_thrust=None):
+    def derivatives(self, x, commands, faults=None, max_thrust=None, wind=None):
         """State derivative dx/dt, ndarray (19,).
 
         Parameters
@@ -172,6 +172,8 @@ class AircraftPlant:
         max_thrust : float, optional
             N, the upper limit of the engine's thrust saturation. None:
             computed from x (what :meth:`step_rk4` holds over a step).
+        wind : sequence of 9 floats or None
+            Gust and steady wind, see :meth:`RigidBodyModel.rates` (None: no wind).
 
         Raises
         ------
@@ -186,9 +188,10 @@ class AircraftPlant:
             max_thrust = self.max_thrust(x)
         elif not (math.isfinite(max_thrust) and max_thrust >= 0.0):
             raise PlantInputError(f"max_thrust: must be finite and >= 0, got {max_thrust!r} N")
-        return np.array(self._f(x, u[0], self.actuators.saturated(u[1:]), held, float(max_thrust)))
+        wind = self._checked_wind(wind)
+        return np.array(self._f(x, u[0], self.actuators.saturated(u[1:]), held, float(max_thrust), wind))
 
-    def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1):
+    def step_rk4(self, x, commands, faults=None, dt=0.01, substeps=1, wind=None):
         """Advance the state by ``dt`` with ``substeps`` classical RK4 steps.
 
         Commands, faults and max_thrust (from the airspeed and altitude at the
@@ -205,6 +208,10 @@ class AircraftPlant:
             ``faults.held()`` once instead (saves converting it per call).
         dt : float, s, > 0
         substeps : int, >= 1
+        wind : sequence of 9 floats or None
+            Gust and steady wind held over the call (WIND_NAMES order of
+            :mod:`models.rigid_body`); None: no wind (the same arithmetic as
+            without the argument).
 
         Returns
         -------
@@ -215,9 +222,9 @@ class AircraftPlant:
         PlantInputError
             Bad input (named), or the state turned non-finite during the step.
         """
-        return np.array(self.step_rk4_values(x, commands, faults, dt, substeps))
+        return np.array(self.step_rk4_values(x, commands, faults, dt, substeps, wind))
 
-    def step_rk4_values(self, x, commands, faults=None, dt=0.01, substeps=1):
+    def step_rk4_values(self, x, commands, faults=None, dt=0.01, substeps=1, wind=None):
         """:meth:`step_rk4` returning a list of 19 floats (no array built; a list ``x`` is not converted).
 
         For a caller that keeps the state as a list between steps (the
@@ -230,6 +237,8 @@ class AircraftPlant:
             raise PlantInputError(f"dt: must be a finite positive number, got {dt!r} s")
         if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
             raise PlantInputError(f"substeps: must be an integer >= 1, got {substeps!r}")
+        if wind is not None:
+            wind = self._checked_wind(wind)
         T_max = self.max_thrust(x)
         h = float(dt) / int(substeps)
         # Plain-float arithmetic, in the order numpy took it: x + (h / 2) k1, ...,
@@ -239,10 +248,10 @@ class AircraftPlant:
         saturated = self.actuators.saturated
         T_cmd, u_surf = u[0], saturated(u[1:])          # held: clipped to the position limits once
         for _ in range(int(substeps)):
-            k1 = f(x, T_cmd, u_surf, held, T_max)
-            k2 = f([a + h2 * b for a, b in zip(x, k1)], T_cmd, u_surf, held, T_max)
-            k3 = f([a + h2 * b for a, b in zip(x, k2)], T_cmd, u_surf, held, T_max)
-            k4 = f([a + h * b for a, b in zip(x, k3)], T_cmd, u_surf, held, T_max)
+            k1 = f(x, T_cmd, u_surf, held, T_max, wind)
+            k2 = f([a + h2 * b for a, b in zip(x, k1)], T_cmd, u_surf, held, T_max, wind)
+            k3 = f([a + h2 * b for a, b in zip(x, k2)], T_cmd, u_surf, held, T_max, wind)
+            k4 = f([a + h * b for a, b in zip(x, k3)], T_cmd, u_surf, held, T_max, wind)
             x = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
             x[_SURF] = saturated(x[_SURF])
         if not math.isfinite(sum(x)):      # a sum of finite numbers is finite unless it overflows
@@ -251,11 +260,12 @@ class AircraftPlant:
                     raise PlantInputError(f"state[{self.state_names[i]}]: became {v!r} during the step")
         return x
 
-    def _f(self, x, T_cmd, u_surf, held, T_max):
+    def _f(self, x, T_cmd, u_surf, held, T_max, wind=None):
         """dx/dt, list (19,), from x (list 19), the thrust command (N), the surface commands
-        clipped to the position limits (list 6, rad), a HeldFaults and the max thrust (N)."""
+        clipped to the position limits (list 6, rad), a HeldFaults, the max thrust (N) and the
+        wind (list 9 or None)."""
         act = [x[_T]] + x[_SURF]
-        dx = self.rigid_body.rates(x, act if held.is_identity else held.apply(act))
+        dx = self.rigid_body.rates(x, act if held.is_identity else held.apply(act), math, wind)
         dx += self.actuators.rates_toward(x[_SURF], u_surf)
         dx.append(self.engine.derivative(x[_T], T_cmd, T_max))
         for ch in held.stuck_channels:          # a stuck actuator holds its state
@@ -336,6 +346,14 @@ class AircraftPlant:
         if what == "state" and not values[0] > 0.0:
             raise PlantInputError(f"state[V]: airspeed must be positive, got {values[0]!r} m/s")
         return values
+
+    @staticmethod
+    def _checked_wind(wind):
+        """``wind`` as a list of 9 floats (None stays None); PlantInputError naming the entry."""
+        if wind is None:
+            return None
+        values = AircraftPlant._checked_values(wind, len(WIND_NAMES), "wind", WIND_NAMES)
+        return [float(v) for v in values]
 
     @staticmethod
     def _held_faults(faults):

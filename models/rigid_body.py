@@ -17,7 +17,19 @@ Eq. 35 (and of the third row of Eq. 57) prints ``sin(beta) cos(theta)
 cos(alpha)`` where the body-axis equations (23-25) give ``sin(beta)
 sin(theta) cos(alpha)``; the test suite checks the form used here against
 Eqs. 23-25. Moments: Eq. 29 written as J^-1 (M - omega x J omega), the same
-thing. The atmosphere is ISA at the current altitude; there is no wind.
+thing. The atmosphere is ISA at the current altitude.
+
+Wind (optional argument ``wind`` of :meth:`RigidBodyModel.rates`, 9 numbers,
+see :data:`WIND_NAMES`): a steady wind (north, east, down, m/s, uniform and
+constant) and a gust (u, v, w in body axes, m/s; p, q, r, rad/s, the
+angular velocity of the air mass, :mod:`models.turbulence`). V, alpha and
+beta are then the velocity relative to the steady air mass: with a
+constant uniform wind that velocity obeys the no-wind equations exactly
+(the wind adds no inertial acceleration), and the navigation equations add
+the wind. The aerodynamic forces and moments are evaluated at the velocity
+relative to the gusting air, body velocity minus gust (airspeed, angle of
+attack and sideslip from it), and at the body rates minus the gust rates.
+``wind=None`` is the no-wind model, computed exactly as without the argument.
 """
 import cmath
 import math
@@ -35,6 +47,8 @@ N_STATES = len(STATE_NAMES)
 N_INPUTS = len(INPUT_NAMES)
 IDX = {name: i for i, name in enumerate(STATE_NAMES)}
 UIDX = {name: i for i, name in enumerate(INPUT_NAMES)}
+WIND_NAMES = ("u", "v", "w", "p", "q", "r", "north", "east", "down")
+WIND_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "m/s", "m/s", "m/s")
 GRAVITY = G0
 
 
@@ -103,6 +117,33 @@ class RigidBodyModel:
              u[1], u[2], u[3], u[4], u[5], u[6]]
         return self._aero_coefficients(x[1], z), 0.5 * rho * V * V
 
+    def gust_coefficients(self, x, u, wind):
+        """:meth:`coefficients` in a gust: at the velocity and rates relative to the gusting air.
+
+        Parameters
+        ----------
+        x : list, the state (entries 0-5 and 9 are read)
+        u : list (7,), thrust (N) and surface deflections (rad)
+        wind : sequence of 9, WIND_NAMES order (only the gust, entries 0-5, is read)
+
+        Returns
+        -------
+        (list of 6 coefficients, qbar in Pa), real numbers only
+        """
+        V, alpha, beta, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
+        ca, cb = math.cos(alpha), math.cos(beta)
+        ua = V * ca * cb - wind[0]
+        va = V * math.sin(beta) - wind[1]
+        wa = V * math.sin(alpha) * cb - wind[2]
+        Va = math.sqrt(ua * ua + va * va + wa * wa)
+        if not Va > 0.0:
+            raise ValueError(f"wind: the gust {list(wind[:3])} m/s cancels the airspeed")
+        rho = density(x[9])
+        k = 0.5 / Va
+        z = [1.0, math.asin(va / Va), (p - wind[3]) * self.b * k, (q - wind[4]) * self.cbar * k,
+             (r - wind[5]) * self.b * k, u[1], u[2], u[3], u[4], u[5], u[6]]
+        return self._aero_coefficients(math.atan2(wa, ua), z), 0.5 * rho * Va * Va
+
     def _coefficients_from_matrix(self, alpha, z):
         """K(alpha) @ z as a list, for an aero model that only gives ``matrix(alpha)``."""
         return (self.aero.matrix(alpha) @ np.array(z)).tolist()
@@ -121,7 +162,7 @@ class RigidBodyModel:
         lib = cmath if _is_complex(x, u) else math
         return np.array(self.rates(_as_list(x), _as_list(u), lib))
 
-    def rates(self, x, u, lib=math):
+    def rates(self, x, u, lib=math, wind=None):
         """Plain-number form of :meth:`derivatives`, the one implementation of the equations.
 
         Scalar arithmetic on Python numbers is several times cheaper than on
@@ -134,6 +175,11 @@ class RigidBodyModel:
             plant state works too)
         u : list (7,), thrust (N) and surface deflections (rad)
         lib : module, :mod:`math` for real numbers, :mod:`cmath` for complex
+        wind : sequence of 9 floats or None
+            WIND_NAMES order: gust u, v, w (m/s, body axes), gust p, q, r
+            (rad/s), steady wind north, east, down (m/s); real numbers
+            only. None: no wind (the same arithmetic as before the argument
+            existed).
 
         Returns
         -------
@@ -142,7 +188,10 @@ class RigidBodyModel:
         sin, cos, tan = lib.sin, lib.cos, lib.tan
         V, alpha, beta, p, q, r, phi, theta, psi = x[:9]
         T = u[0]
-        (CX, CY, CZ, Cl, Cm, Cn), qbar = self.coefficients(x, u)
+        if wind is None:
+            (CX, CY, CZ, Cl, Cm, Cn), qbar = self.coefficients(x, u)
+        else:
+            (CX, CY, CZ, Cl, Cm, Cn), qbar = self.gust_coefficients(x, u, wind)
         m = self.mass
         qS = qbar * self.S
         sa, ca = sin(alpha), cos(alpha)
@@ -190,6 +239,10 @@ class RigidBodyModel:
         north_dot = ub * ct * cps + vb * (sp * st * cps - cp * sps) + wb * (cp * st * cps + sp * sps)
         east_dot = ub * ct * sps + vb * (sp * st * sps + cp * cps) + wb * (cp * st * sps - sp * cps)
         hdot = ub * st - vb * sp * ct - wb * cp * ct
+        if wind is not None:
+            north_dot += wind[6]
+            east_dot += wind[7]
+            hdot -= wind[8]
         return [Vdot, alphadot, betadot, pdot, qdot, rdot,
                 phidot, thetadot, psidot, hdot, north_dot, east_dot]
 

@@ -14,7 +14,12 @@ parameters   ``substeps`` (Integer), ``x0.<state>`` for the 19 plant states
 inputs       ``thrust_cmd`` (N), ``<surface>_cmd`` (rad) for the six surfaces;
              per channel (thrust and the six surfaces) the fault inputs
              ``fault.<channel>.effectiveness`` (1), ``.stuck`` (Boolean),
-             ``.bias`` and ``.additive`` (N or rad), see :mod:`models.faults`
+             ``.bias`` and ``.additive`` (N or rad), see :mod:`models.faults`;
+             the wind ``wind.u``, ``wind.v``, ``wind.w`` (gust, body axes,
+             m/s), ``wind.p``, ``wind.q``, ``wind.r`` (gust angular velocity,
+             rad/s), ``wind.north``, ``wind.east``, ``wind.down`` (steady
+             wind, m/s), all 0 by default (see :mod:`models.rigid_body`);
+             held over the step like the commands
 outputs      every measured signal of ``AircraftPlant.outputs`` (29), then the
              ``extra_outputs`` of ``aircraft.json`` (:data:`EXTRA_OUTPUTS`:
              ``Vdot_g`` for an aircraft whose controller measures it, the 747)
@@ -45,6 +50,7 @@ import numpy as np
 from models.atmosphere import G0
 from models.faults import ChannelFaults, FaultError
 from models.plant import STATE_UNITS, PlantInputError
+from models.rigid_body import WIND_NAMES, WIND_UNITS
 
 #: Outputs an aircraft FMU may add to the plant's measured signals (``extra_outputs`` of its
 #: ``aircraft.json``): name -> (unit, description). ``Vdot_g`` is the airspeed derivative over g,
@@ -52,6 +58,12 @@ from models.plant import STATE_UNITS, PlantInputError
 EXTRA_OUTPUTS = {"Vdot_g": ("1", "airspeed derivative over g, dV/dt / g0 (the plant's own V-dot)")}
 
 FAULT_FIELDS = ("effectiveness", "bias", "additive")
+WIND_DESCRIPTIONS = {
+    "u": "gust velocity along body x (air mass velocity)", "v": "gust velocity along body y",
+    "w": "gust velocity along body z (down)", "p": "gust angular velocity about body x",
+    "q": "gust angular velocity about body y", "r": "gust angular velocity about body z",
+    "north": "steady wind towards north", "east": "steady wind towards east", "down": "steady wind downwards",
+}
 
 
 def channel_names(plant):
@@ -117,6 +129,7 @@ class AircraftFmu(ProjectSlave):
         self.stuck = [False] * len(channels)
         self._faults = ChannelFaults.healthy().held()
         self._faults_dirty = False
+        self.wind = [0.0] * len(WIND_NAMES)
         self.outputs = VectorOutput(self._compute_outputs)     # output_names order, then extra_outputs
         self._failed = False
 
@@ -144,6 +157,9 @@ class AircraftFmu(ProjectSlave):
             self.add_real(f"fault.{ch}.additive", "input", unit, f"{ch} additive fault signal (its current value)",
                           getter=self.item_getter(self.fault_values["additive"], k),
                           setter=self._fault_setter("additive", k), start=0.0)
+        for k, name in enumerate(WIND_NAMES):
+            self.add_real(f"wind.{name}", "input", WIND_UNITS[k], WIND_DESCRIPTIONS[name] + " (0: calm air)",
+                          getter=self.item_getter(self.wind, k), setter=self.item_setter(self.wind, k), start=0.0)
         params = ["substeps"] + [f"x0.{n}" for n in plant.state_names]
         for name in self.output_names + self.extra_outputs:
             feed = self._feedthrough_of(name)
@@ -252,8 +268,9 @@ class AircraftFmu(ProjectSlave):
             self.log_error(f"{_fault_input_message(err, self.channels)} (at t = {current_time:.6g} s)")
             return False
         try:
-            self.x = self.plant.step_rk4_values(self.x, self.commands, faults, step_size, self.substeps)
-        except PlantInputError as err:
+            wind = self.wind if any(self.wind) else None       # calm air: the no-wind arithmetic
+            self.x = self.plant.step_rk4_values(self.x, self.commands, faults, step_size, self.substeps, wind)
+        except ValueError as err:           # PlantInputError, or a gust that cancels the airspeed
             self._failed = True
             self.log_error(f"step at t = {current_time:.6g} s: {err}")
             return False

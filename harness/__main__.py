@@ -8,6 +8,8 @@ check      read a scenario and check its wiring without running it
 sweep      run a scenario at every trim of a speed x altitude grid; writes DIR/sweep.csv and heat maps
 hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
            fmi-sim) and compare them with the harness
+campaign   run (or resume) a Monte Carlo campaign on Dask; writes DIR/runs.parquet,
+           DIR/statistics.json and plots
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
@@ -94,6 +96,43 @@ def host_stop_time(text):
     return value
 
 
+def cmd_campaign(args):
+    from harness.campaign import run_campaign
+    stats = run_campaign(args.campaign, args.output, workers=args.workers, scheduler=args.scheduler,
+                         runs=args.runs, fmu_dir=args.fmus, progress=not args.quiet)
+    print(format_campaign_table(stats))
+    print(f"wrote runs.parquet, campaign.json, {', '.join(stats['files'])} in {args.output}")
+    return 0
+
+
+def format_campaign_table(stats):
+    """Plain-text summary of a campaign's statistics."""
+    lines = [f"campaign {stats['campaign']}: {stats['completed']} runs completed, {stats['failed']} failed, "
+             f"{stats['flight_hours']:.2f} flight hours"]
+    lines.append(f"{'channel':10s} {'kind':22s} {'runs':>5s} {'P(detect)':>9s} {'P(isolate)':>10s} "
+                 f"{'delay median':>12s} {'delay p90':>9s}")
+    for p in stats["per_fault"]:
+        d = p["delay"]
+        med = "-" if d["median_s"] is None else f"{d['median_s']:.2f} s"
+        p90 = "-" if d["p90_s"] is None else f"{d['p90_s']:.2f} s"
+        lines.append(f"{p['channel']:10s} {p['kind']:22s} {p['runs']:5d} {p['detection_probability']:9.2f} "
+                     f"{p['isolation_rate']:10.2f} {med:>12s} {p90:>9s}")
+    fa = stats["false_alarms"]
+    rate = "-" if fa["per_flight_hour"] is None else f"{fa['per_flight_hour']:.1f}"
+    lines.append(f"false alarms at the run thresholds: {fa['count']} ({rate} per flight hour)")
+    for ch, e in stats["roc"].items():
+        t = e["threshold_for_target"]
+        if t is None:
+            lines.append(f"residual.{ch}: no threshold in the grid meets {stats['target_false_alarms_per_hour']:g} "
+                         "false alarms per hour (widen fdi.roc_range)")
+        else:
+            pd = "-" if t["detection_probability"] is None else f"{t['detection_probability']:.2f}"
+            lines.append(f"residual.{ch}: threshold {t['threshold']:.4g} meets {t['false_alarms_per_hour']:.2f} "
+                         f"false alarms/h (target {stats['target_false_alarms_per_hour']:g}), detection "
+                         f"probability {pd}")
+    return "\n".join(lines)
+
+
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
@@ -129,7 +168,26 @@ def build_parser():
     p.add_argument("--fmi-sim", default=None, help="fmi-sim executable (default: on PATH)")
     p.add_argument("--fmucontainer", default=None, help="fmu-manipulation-toolbox fmucontainer (default: on PATH)")
     p.set_defaults(func=cmd_hosts)
+    p = sub.add_parser("campaign", help="run or resume a Monte Carlo fault-detection campaign on Dask")
+    p.add_argument("campaign", help="campaign TOML file")
+    p.add_argument("-o", "--output", required=True, help="campaign folder (an existing one is resumed)")
+    p.add_argument("--workers", type=positive_int, default=2, help="local cluster worker processes (default 2)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the file's runs)")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_campaign)
     return parser
+
+
+def positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
 
 
 def main(argv=None):

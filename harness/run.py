@@ -221,10 +221,15 @@ def fdi_thresholds(md, scenario):
     return params, used
 
 
-def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=True, log=sys.stderr):
+def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=True, log=sys.stderr,
+                 write_files=True, keep_result=False):
     """Run a scenario (path or Scenario) and write its files in ``out_dir``.
 
     ``fmu_dir`` None: :func:`default_fmu_dir` of the scenario's aircraft.
+    ``write_files=False`` writes nothing (``out_dir`` may be None; a campaign
+    keeps only the summary); ``keep_result=True`` puts the logged
+    :class:`harness.master.Result` in the summary under ``"result"`` (not
+    JSON: for a caller that computes more from the time series).
 
     Returns
     -------
@@ -262,7 +267,8 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
                                 span=plant.data.b)
     plan = check_wiring(wiring, mds)
 
-    os.makedirs(out_dir, exist_ok=True)
+    if write_files:
+        os.makedirs(out_dir, exist_ok=True)
     unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
     master = Master(wiring, plan, mds, scenario.step_size, scenario.n_steps, 0.0,
                     reference_function(scenario, trim_outputs))
@@ -291,12 +297,16 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
         "messages": [f"{i} [{s}] {m}" for i, s, m in result.messages if s != "ok"][:50],
     }
     summary["trim"] = {k: v for k, v in summary["trim"].items() if v is not None}
-    files = [write_timeseries(result, os.path.join(out_dir, "timeseries.csv"))]
-    files += write_plots(result, scenario, thresholds, out_dir)
-    summary["files"] = [os.path.basename(f) for f in files] + ["summary.json"]
-    write_summary(summary, os.path.join(out_dir, "summary.json"))
+    if write_files:
+        files = [write_timeseries(result, os.path.join(out_dir, "timeseries.csv"))]
+        files += write_plots(result, scenario, thresholds, out_dir)
+        summary["files"] = [os.path.basename(f) for f in files] + ["summary.json"]
+        write_summary(summary, os.path.join(out_dir, "summary.json"))
     if result.failure is not None:
-        raise RunFailed(f"{result.failure} (kept {len(result.time)} logged points in {out_dir})")
+        where = f" in {out_dir}" if write_files else ""
+        raise RunFailed(f"{result.failure} (kept {len(result.time)} logged points{where})")
+    if keep_result:
+        summary["result"] = result
     return summary
 
 

@@ -106,15 +106,23 @@ def write_statistics(rows, meta, out_dir):
     """Compute the statistics, write ``statistics.json`` and the plots in ``out_dir``; returns the dict."""
     stats = compute_statistics(rows, meta)
     stats["files"] = [STATISTICS_FILE] + write_plots(stats, rows, out_dir)
+    stats = _plain(stats)
     with open(os.path.join(out_dir, STATISTICS_FILE), "w") as fh:
-        json.dump(stats, fh, indent=1, sort_keys=True, allow_nan=False, default=_json_default)
+        json.dump(stats, fh, indent=1, sort_keys=True, allow_nan=False)
     return stats
 
 
-def _json_default(v):
+def _plain(v):
+    """JSON-ready copy: numpy numbers as Python numbers, NaN as None (no data)."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
     if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    raise TypeError(type(v).__name__)
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 def write_plots(stats, rows, out_dir):

@@ -29,7 +29,8 @@ constant uniform wind that velocity obeys the no-wind equations exactly
 the wind. The aerodynamic forces and moments are evaluated at the velocity
 relative to the gusting air, body velocity minus gust (airspeed, angle of
 attack and sideslip from it), and at the body rates minus the gust rates.
-``wind=None`` is the no-wind model, computed exactly as without the argument.
+``wind=None`` is the no-wind model, computed exactly as without the argument;
+so are the forces and moments of a wind without gust.
 """
 import cmath
 import math
@@ -188,8 +189,8 @@ class RigidBodyModel:
         sin, cos, tan = lib.sin, lib.cos, lib.tan
         V, alpha, beta, p, q, r, phi, theta, psi = x[:9]
         T = u[0]
-        if wind is None:
-            (CX, CY, CZ, Cl, Cm, Cn), qbar = self.coefficients(x, u)
+        if wind is None or not (wind[0] or wind[1] or wind[2] or wind[3] or wind[4] or wind[5]):
+            (CX, CY, CZ, Cl, Cm, Cn), qbar = self.coefficients(x, u)      # no gust
         else:
             (CX, CY, CZ, Cl, Cm, Cn), qbar = self.gust_coefficients(x, u, wind)
         m = self.mass

@@ -163,8 +163,16 @@ def _start_client(workers, scheduler):
         os.environ["PYTHONPATH"] = repo + (os.pathsep + path if path else "")
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # The worker processes start with this process's sys.path; a process that has run FMUs has their
+    # resources folders on it (pythonfmu adds them), holding a partial copy of the project: the
+    # repository goes first so that the workers import the whole project from it.
+    saved = list(sys.path)
+    sys.path.insert(0, repo)
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    finally:
+        sys.path[:] = saved
     return Client(cluster), cluster
 
 

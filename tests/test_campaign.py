@@ -167,7 +167,7 @@ def test_campaign_on_a_local_dask_cluster_resumes_and_keeps_failures(fmu_dir, tm
         assert _same_row(a, b)                          # not redone (its wall time and worker are the same)
     speeds = [r["speed_m_s"] for r in rows]
     failed = [r for r in rows if r["status"] == "failed"]
-    assert [r["speed_m_s"] for r in failed] == [s for s in speeds if s == 3.0] and failed
+    assert [r["speed_m_s"] for r in failed] == [s for s in speeds if s == 3.0] and failed, [r["error"] for r in failed]
     assert all("trim.speed" in r["error"] for r in failed)
     assert stats["failed"] == len(failed) and stats["completed"] == 5 - len(failed)
     ok = [r for r in rows if r["status"] == "completed"]

@@ -34,6 +34,7 @@ import math
 import os
 import sys
 import time
+import warnings
 
 from harness.campaign_file import CampaignError, load_campaign, threshold_grid
 
@@ -169,8 +170,10 @@ def _start_client(workers, scheduler):
     saved = list(sys.path)
     sys.path.insert(0, repo)
     try:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        with warnings.catch_warnings():     # port 8787 taken (another cluster): any free port does
+            warnings.filterwarnings("ignore", message=".*Hosting the HTTP server on port.*")
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
     finally:
         sys.path[:] = saved
     return Client(cluster), cluster

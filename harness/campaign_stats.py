@@ -15,8 +15,9 @@ Computed from the rows of ``runs.parquet`` alone (no rerun):
   threshold by :func:`harness.metrics.residual_statistics`) against the
   detection probability of the faults on its channel (the fault window's
   max |r| above the threshold), and the threshold meeting the target
-  false-alarm rate: the smallest grid threshold whose rate is <= the target
-  (with its detection probability and median delay).
+  false-alarm rate: the smallest grid threshold at and above which every
+  grid threshold's rate is <= the target (with its detection probability
+  and delays).
 
 Plots in the campaign folder: ``detection.png``, ``delays.png``,
 ``confusion.png``, ``roc.png``.
@@ -87,9 +88,11 @@ def compute_statistics(rows, meta):
         entry = {"thresholds": grid.tolist(), "false_alarms_per_hour": rate.tolist(),
                  "detection_probability": pd.tolist(), "fault_runs": len(faulty), "nominal_hours": nominal_h,
                  "run_threshold": meta["thresholds"].get(ch)}
-        meets = np.flatnonzero(rate <= target)
-        if meets.size:
-            i = int(meets[0])
+        # the smallest grid threshold from which on every higher one meets the target (an alarm that
+        # stays on at a tiny threshold has few onsets: the rate is not monotonic there)
+        above = np.flatnonzero(~(rate <= target))
+        i = int(above[-1]) + 1 if above.size else 0
+        if i < grid.size:
             delays = [r[f"first_alarm_s.{ch}"][i] - r["onset_s"] for r in faulty
                       if r[f"first_alarm_s.{ch}"][i] is not None and not math.isnan(r[f"first_alarm_s.{ch}"][i])]
             entry["threshold_for_target"] = {"threshold": float(grid[i]), "false_alarms_per_hour": float(rate[i]),

@@ -43,19 +43,21 @@ class EnvironmentFmu(ProjectSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.p = {"seed": 0, "level": 0, "airspeed": 25.0, "altitude": 100.0, "span": 1.0}
+        # (no attribute may be named like an output's last name part, u v w p q r north east down:
+        # pythonfmu 0.7.0 would give that output a setter closure, a cycle that outlives the instance)
+        self.config = {"seed": 0, "level": 0, "airspeed": 25.0, "altitude": 100.0, "span": 1.0}
         self.steady = [0.0, 0.0, 0.0]
         self.generator = None
         self.gust = [0.0] * 6
         self.add_integer("seed", "parameter", "seed of the turbulence's random numbers (>= 0)",
-                         getter=lambda: self.p["seed"], setter=self.item_setter(self.p, "seed"), start=0)
+                         getter=lambda: self.config["seed"], setter=self.item_setter(self.config, "seed"), start=0)
         self.add_integer("turbulence.level", "parameter", f"turbulence level: {LEVEL_CODES}",
-                         getter=lambda: self.p["level"], setter=self.item_setter(self.p, "level"), start=0)
+                         getter=lambda: self.config["level"], setter=self.item_setter(self.config, "level"), start=0)
         for key, unit, text in (("airspeed", "m/s", "airspeed the Dryden filters are set for"),
                                 ("altitude", "m", "altitude above ground of the turbulence intensity"),
                                 ("span", "m", "wing span (rotational gusts)")):
-            self.add_real(f"turbulence.{key}", "parameter", unit, text, getter=self.item_getter(self.p, key),
-                          setter=self.item_setter(self.p, key), start=self.p[key])
+            self.add_real(f"turbulence.{key}", "parameter", unit, text, getter=self.item_getter(self.config, key),
+                          setter=self.item_setter(self.config, key), start=self.config[key])
         for k, name in enumerate(STEADY):
             self.add_real(f"steady.{name}", "parameter", "m/s", f"steady wind towards {name}",
                           getter=self.item_getter(self.steady, k), setter=self.item_setter(self.steady, k),
@@ -73,7 +75,7 @@ class EnvironmentFmu(ProjectSlave):
         return lambda: self.steady[k - 6]
 
     def exit_initialization_mode(self):
-        seed, level = self.p["seed"], self.p["level"]
+        seed, level = self.config["seed"], self.config["level"]
         if seed < 0:
             self.fail_setup(f"seed: must be >= 0, got {seed}")
         if not 0 <= level < len(LEVELS):
@@ -82,8 +84,8 @@ class EnvironmentFmu(ProjectSlave):
             if not np.isfinite(self.steady[k]):
                 self.fail_setup(f"steady.{name}: {self.steady[k]!r} is not finite")
         try:
-            self.generator = DrydenGenerator(self.p["airspeed"], self.p["altitude"], LEVELS[level],
-                                             self.p["span"], np.random.default_rng([seed, ENVIRONMENT_STREAM]))
+            self.generator = DrydenGenerator(self.config["airspeed"], self.config["altitude"], LEVELS[level],
+                                             self.config["span"], np.random.default_rng([seed, ENVIRONMENT_STREAM]))
         except TurbulenceError as err:
             self.fail_setup(str(err))
         self.gust = self.generator.value()

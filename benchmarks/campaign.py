@@ -19,8 +19,11 @@ runs of the campaign (its distributions, ``--stop-time`` s each):
   added).
 
 Timings are wall clock on a shared machine: other processes slow them
-down, the processor-time column (of this process, or the sum over the
-tasks' own measurements) shows how much.
+down. The processor time of this process and of the worker processes
+(``client.run(time.process_time)`` before and after) gives the figures of
+the same machine when nothing else runs: runs per minute on N idle cores
+= 60 N runs / processor seconds (the scheduler's and nannies' own time is
+not in it; it is small beside the runs').
 """
 import argparse
 import os
@@ -44,14 +47,17 @@ def on_dask(campaign, ids, fmu_dir, grids, workers):
     client, cluster = _start_client(workers, None)
     startup = time.perf_counter() - t0
     try:
+        c0 = client.run(time.process_time)
         t1 = time.perf_counter()
         futures = [client.submit(run_case, campaign.raw, i, fmu_dir, grids, pure=False) for i in ids]
         rows = client.gather(futures)
         wall = time.perf_counter() - t1
+        c1 = client.run(time.process_time)
+        cpu = sum(c1[w] - c0[w] for w in c1 if w in c0)
     finally:
         client.close()
         cluster.close()
-    return startup, wall, rows
+    return startup, wall, cpu, rows
 
 
 def main(argv=None):
@@ -82,19 +88,24 @@ def main(argv=None):
         wall1, cpu1, rows1 = one_process(campaign, ids, fmu_dir, grids)
         failed = sum(r["status"] != "completed" for r in rows1)
         task1 = sum(r["wall_time_s"] for r in rows1)
-        start_a, wall_a, rows_a = on_dask(campaign, ids, fmu_dir, grids, 1)
+        start_a, wall_a, cpu_a, rows_a = on_dask(campaign, ids, fmu_dir, grids, 1)
         task_a = sum(r["wall_time_s"] for r in rows_a)
-        start_n, wall_n, rows_n = on_dask(campaign, ids, fmu_dir, grids, args.workers)
+        start_n, wall_n, cpu_n, rows_n = on_dask(campaign, ids, fmu_dir, grids, args.workers)
         task_n = sum(r["wall_time_s"] for r in rows_n)
         rpm = 60.0 * args.runs / wall_n
+        cores = min(args.workers, os.cpu_count() or 1)
+        rpm_cpu = 60.0 * cores * args.runs / cpu_n
         print(f"\nbackend {name} ({fmu_dir}); {failed} of {args.runs} runs failed (counted like the others)")
         print(f"  one process          {wall1:7.1f} s wall ({cpu1:6.1f} s processor), {wall1 / args.runs:5.2f} s per run, "
               f"{60.0 * args.runs / wall1:5.1f} runs/min, {args.stop_time * args.runs / wall1:5.1f}x real time")
-        print(f"  Dask, 1 worker       {wall_a:7.1f} s wall (tasks' own time {task_a:6.1f} s), start-up {start_a:4.1f} s; "
-              f"overhead per run {(wall_a - wall1) / args.runs:+.3f} s against one process, "
-              f"{(wall_a - task_a) / args.runs:.3f} s outside the tasks")
-        print(f"  Dask, {args.workers} workers      {wall_n:7.1f} s wall (tasks' own time {task_n:6.1f} s), start-up "
-              f"{start_n:4.1f} s: {rpm:5.1f} runs/min; 1000 runs: about {(1000 / rpm + start_n / 60.0):.0f} min")
+        print(f"  Dask, 1 worker       {wall_a:7.1f} s wall ({cpu_a:6.1f} s processor in the worker; tasks' own time "
+              f"{task_a:6.1f} s), start-up {start_a:4.1f} s; overhead per run against one process: "
+              f"{(wall_a - wall1) / args.runs:+.3f} s wall, {(cpu_a - cpu1) / args.runs:+.3f} s processor; "
+              f"{(wall_a - task_a) / args.runs:.3f} s wall outside the tasks")
+        print(f"  Dask, {args.workers} workers      {wall_n:7.1f} s wall ({cpu_n:6.1f} s processor in the workers), start-up "
+              f"{start_n:4.1f} s: {rpm:5.1f} runs/min as measured, 1000 runs about {(1000 / rpm + start_n / 60.0):.0f} min; "
+              f"on {cores} otherwise idle cores (processor time): {rpm_cpu:5.1f} runs/min, 1000 runs about "
+              f"{(1000 / rpm_cpu + start_n / 60.0):.0f} min")
         same = all(a["status"] == b["status"] and a.get("detected") == b.get("detected")
                    and a.get("nominal_max.elevator") == b.get("nominal_max.elevator") for a, b in zip(rows1, rows_n))
         print(f"  rows of the one-process and the {args.workers}-worker runs identical: {same}")

@@ -38,7 +38,9 @@ def two_builds(tmp_path_factory):
 @pytest.mark.slow
 def test_two_builds_from_scratch_are_byte_identical(two_builds):
     (_, a), (_, b) = two_builds
-    assert sorted(a["fmus"]) == sorted(b["fmus"]) and len([n for n in a["fmus"] if n.endswith(".fmu")]) == 6
+    from fmus.components import FMU_SPECS
+    assert sorted(a["fmus"]) == sorted(b["fmus"])
+    assert len([n for n in a["fmus"] if n.endswith(".fmu")]) == len(FMU_SPECS)
     for sub in ("design", "fmus"):
         for name in a[sub]:
             assert a[sub][name] == b[sub][name], f"{sub}/{name} differs between the two builds"

@@ -170,7 +170,8 @@ def build_parser():
     p.set_defaults(func=cmd_hosts)
     p = sub.add_parser("campaign", help="run or resume a Monte Carlo fault-detection campaign on Dask")
     p.add_argument("campaign", help="campaign TOML file")
-    p.add_argument("-o", "--output", required=True, help="campaign folder (an existing one is resumed)")
+    p.add_argument("-o", "--output", type=output_dir, required=True,
+                   help="campaign folder (an existing one is resumed)")
     p.add_argument("--workers", type=positive_int, default=2, help="local cluster worker processes (default 2)")
     p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (default: a local cluster)")
     p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the file's runs)")

@@ -124,6 +124,10 @@ FMU_SPECS = (
             description="geometric FDI filter bank on the full model: all seven channels in isolable groups",
             needs_surfaces=("right_aileron", "left_aileron", "right_flap", "left_flap", "rudder"),
             needs_propulsion="propeller"),
+    FmuSpec("environment", "environment_fmu.py", "EnvironmentFmu",
+            description="Dryden turbulence and steady wind (the aircraft's wind inputs)"),
+    FmuSpec("sensors", "sensors_fmu.py", "SensorsFmu",
+            description="sensor models: noise, bias, quantisation, sample rate"),
 )
 
 

@@ -195,7 +195,9 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
                 "gain_scheduled": "gain_scheduled_controller", "envelope": "envelope_controller",
-                "lateral": "lateral_controller", "fdi": "fdi_filter_bank", "fdi_full": "fdi_full_bank"}
+                "lateral": "lateral_controller", "fdi": "fdi_filter_bank", "fdi_full": "fdi_full_bank",
+                "environment": "environment", "sensors": "sensors"}
+    keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
     known = {s.key for s in FMU_SPECS}
     fdi = fdi_key(scenario)
     if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
@@ -321,10 +323,15 @@ def fdi_thresholds(md, scenario):
     return params, used
 
 
-def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=True, log=sys.stderr):
+def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=True, log=sys.stderr,
+                 write_files=True, keep_result=False):
     """Run a scenario (path or Scenario) and write its files in ``out_dir``.
 
     ``fmu_dir`` None: :func:`default_fmu_dir` of the scenario's aircraft.
+    ``write_files=False`` writes nothing (``out_dir`` may be None; a campaign
+    keeps only the summary); ``keep_result=True`` puts the logged
+    :class:`harness.master.Result` in the summary under ``"result"`` (not
+    JSON: for a caller that computes more from the time series).
 
     Returns
     -------
@@ -356,18 +363,20 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
     mds = {}
     instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
                    "gain_scheduled": "controller", "envelope": "controller", "lateral": "lateral", "fdi": "fdi",
-                   "fdi_full": "fdi"}
+                   "fdi_full": "fdi", "environment": "environment", "sensors": "sensors"}
     for k, path in paths.items():
         mds[instance_of[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
     if scenario.thresholds and "fdi" not in mds:
         raise ScenarioError("fdi.thresholds: no FDI filter bank FMU to apply them to")
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs,
+                                span=plant.data.b)
     plan = check_wiring(wiring, mds)
     check_run_size(scenario, wiring)
 
-    os.makedirs(out_dir, exist_ok=True)
-    clear_results(out_dir)
+    if write_files:
+        os.makedirs(out_dir, exist_ok=True)
+        clear_results(out_dir)
     unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
     master = Master(wiring, plan, mds, scenario.step_size, scenario.n_steps, 0.0,
                     reference_function(scenario, trim_outputs))
@@ -399,14 +408,18 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
         "messages": [f"{i} [{s}] {m}" for i, s, m in result.messages if s != "ok"][:50],
     }
     summary["trim"] = {k: v for k, v in summary["trim"].items() if v is not None}
-    files = [write_timeseries(result, os.path.join(out_dir, "timeseries.csv"))]
-    files += write_plots(result, scenario, thresholds, out_dir)
-    summary["files"] = [os.path.basename(f) for f in files] + ["summary.json"]
-    write_summary(summary, os.path.join(out_dir, "summary.json"))
+    if write_files:
+        files = [write_timeseries(result, os.path.join(out_dir, "timeseries.csv"))]
+        files += write_plots(result, scenario, thresholds, out_dir)
+        summary["files"] = [os.path.basename(f) for f in files] + ["summary.json"]
+        write_summary(summary, os.path.join(out_dir, "summary.json"))
     if result.status == "interrupted":
         raise RunInterrupted(f"{result.failure}; kept {len(result.time)} logged points in {out_dir}")
     if result.failure is not None:
-        raise RunFailed(f"{result.failure} (kept {len(result.time)} logged points in {out_dir})")
+        where = f" in {out_dir}" if write_files else ""
+        raise RunFailed(f"{result.failure} (kept {len(result.time)} logged points{where})")
+    if keep_result:
+        summary["result"] = result
     return summary
 
 

@@ -40,7 +40,9 @@ def two_builds(tmp_path_factory):
 def test_two_builds_from_scratch_are_byte_identical(two_builds):
     from fmus.components import FMU_SPECS
     (_, a), (_, b) = two_builds
-    assert sorted(a["fmus"]) == sorted(b["fmus"]) and len([n for n in a["fmus"] if n.endswith(".fmu")]) == len(FMU_SPECS)
+    from fmus.components import FMU_SPECS
+    assert sorted(a["fmus"]) == sorted(b["fmus"])
+    assert len([n for n in a["fmus"] if n.endswith(".fmu")]) == len(FMU_SPECS)
     for sub in ("design", "fmus"):
         for name in a[sub]:
             assert a[sub][name] == b[sub][name], f"{sub}/{name} differs between the two builds"

@@ -49,6 +49,7 @@ class ArtifactSpec:
     fresh : callable(artifact dict, size dict) -> bool, the recorded options match the size
     needs : tuple of names of the artifacts the command reads
     also : tuple of other paths (relative) the same command writes and claims read
+    sizes : tuple of the report sizes that make it (the others leave its claims "not attempted")
     """
     name: str
     path: str
@@ -56,6 +57,7 @@ class ArtifactSpec:
     fresh: object = None
     needs: tuple = ()
     also: tuple = ()
+    sizes: tuple = tuple(SIZES)
 
 
 def _j(*parts):
@@ -114,6 +116,9 @@ ARTIFACTS = {spec.name: spec for spec in (
                                "--controller", _j(b, "design", "hinf_controller.json"), "--output-dir", _j(b, "fdi")],
                  lambda a, s: a.get("scenario", {}).get("name") == s["fdi_scenario"],
                  needs=("fdi_model", "fdi_filters", "hinf")),
+    ArtifactSpec("b747_fdi_sim", _j("fdi_b747", "fdi_summary_b747_paper.json"),
+                 lambda s, b: ["fdi-sim", "--aircraft", "b747", "--quiet", "--output-dir", _j(b, "fdi_b747")],
+                 lambda a, s: a.get("scenario", {}).get("name") == "b747_paper", sizes=("full",)),
 )}
 
 
@@ -212,6 +217,11 @@ class Workspace:
         if name in self._loaded or name in self._errors:
             return
         failed = [m for m in spec.needs if m in self._errors]
+        if self.size_name not in spec.sizes:
+            self._errors[name] = f"made only in the {' and '.join(spec.sizes)} report size (--size)"
+            self.log.append({"name": name, "path": self.path(name), "action": "skipped", "seconds": 0.0,
+                             "error": self._errors[name]})
+            return
         if failed:
             self._errors[name] = f"needs {failed[0]}, which failed"
             self.log.append({"name": name, "path": self.path(name), "action": "skipped", "seconds": 0.0,

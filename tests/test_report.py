@@ -112,7 +112,8 @@ def test_a_status_follows_the_artifact_not_the_text(report):
 def test_up_to_date_artifacts_are_reused_and_stale_ones_remade(report):
     ws = Workspace(report["build"], report["out"], size="quick", progress=False)
     ws.ensure(sorted(ARTIFACTS))
-    assert {e["action"] for e in ws.log} == {"reused"}
+    assert {e["action"] for e in ws.log if "quick" in ARTIFACTS[e["name"]].sizes} == {"reused"}
+    assert {e["action"] for e in ws.log if "quick" not in ARTIFACTS[e["name"]].sizes} <= {"skipped"}
     # made before the sources: stale
     os.utime(ws.path("hinf"), (0, 0))
     ws = Workspace(report["build"], report["out"], size="quick", progress=False)

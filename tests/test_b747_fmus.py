@@ -27,7 +27,9 @@ def _variables(path):
 def test_build_carries_the_747s_channels_and_skips_the_gain_scheduled_regulator(fmu_dir):
     manifest = json.load(open(os.path.join(fmu_dir, "build_manifest.json")))
     assert manifest["aircraft"] == "b747"
-    assert sorted(manifest["fmus"]) == ["aircraft", "fault_injector", "fdi_filter_bank", "hinf_controller"]
+    # the aircraft-independent environment and sensors FMUs are built for every aircraft
+    assert sorted(manifest["fmus"]) == ["aircraft", "environment", "fault_injector", "fdi_filter_bank",
+                                        "hinf_controller", "sensors"]
     assert "rudder" in manifest["skipped"]["gain_scheduled_controller"]
     plane = _variables(os.path.join(fmu_dir, "AircraftFmu.fmu"))
     for name in ("stabilizer_cmd", "upper_rudder_cmd", "lower_rudder_cmd", "fault.stabilizer.effectiveness",

@@ -200,16 +200,7 @@ def trim(model, speed, altitude, gamma=0.0, thrust_limit="propulsion", propulsio
         raise TrimError(
             f"elevator: trim at {speed:g} m/s needs {math.degrees(elevator):.1f} deg, beyond the "
             f"+-{math.degrees(limit):.0f} deg position limit")
-    if thrust < 0.0:
-        raise TrimError(
-            f"thrust: trim at {speed:g} m/s, gamma {gamma:g} rad needs negative thrust ({thrust:.2f} N)")
-    max_thrust = propulsion.max_thrust(speed, rho)
-    available = thrust <= max_thrust
-    if thrust_limit == "propulsion" and not available:
-        raise TrimError(
-            f"thrust: trim at {speed:g} m/s, {altitude:g} m needs {thrust:.2f} N but full throttle "
-            f"gives {max_thrust:.2f} N")
-    throttle = propulsion.throttle_for_thrust(thrust, speed, rho) if available else None
+    max_thrust, available, throttle = _thrust_at_trim(propulsion, thrust, speed, altitude, gamma, rho, thrust_limit)
 
     x = np.zeros(N_STATES)
     x[IDX["V"]], x[IDX["alpha"]], x[IDX["theta"]], x[IDX["h"]] = speed, alpha, alpha + gamma, altitude
@@ -292,16 +283,7 @@ def _trim_general(model, speed, altitude, gamma, thrust_limit, propulsion, rho, 
         raise TrimError(
             f"{surface}: trim at {speed:g} m/s, {altitude:g} m needs {math.degrees(s):.1f} deg, beyond the "
             f"+-{math.degrees(lim):.1f} deg position limit")
-    if thrust < 0.0:
-        raise TrimError(
-            f"thrust: trim at {speed:g} m/s, gamma {gamma:g} rad needs negative thrust ({thrust:.2f} N)")
-    max_thrust = propulsion.max_thrust(speed, rho)
-    available = thrust <= max_thrust
-    if thrust_limit == "propulsion" and not available:
-        raise TrimError(
-            f"thrust: trim at {speed:g} m/s, {altitude:g} m needs {thrust:.2f} N but full throttle "
-            f"gives {max_thrust:.2f} N")
-    throttle = propulsion.throttle_for_thrust(thrust, speed, rho) if available else None
+    max_thrust, available, throttle = _thrust_at_trim(propulsion, thrust, speed, altitude, gamma, rho, thrust_limit)
     x = np.zeros(N_STATES)
     x[IDX["V"]], x[IDX["alpha"]], x[IDX["theta"]], x[IDX["h"]] = speed, alpha, alpha + gamma, altitude
     u = u0.copy()
@@ -318,3 +300,19 @@ def _trim_general(model, speed, altitude, gamma, thrust_limit, propulsion, rho, 
                      max_thrust=float(max_thrust), throttle=None if throttle is None else float(throttle),
                      thrust_available=bool(available), residual_norm=residual, x=x, u=u,
                      input_names=names, stabilizer=stab, engine_count=int(getattr(data, "engine_count", 1)))
+
+
+def _thrust_at_trim(propulsion, thrust, speed, altitude, gamma, rho, thrust_limit):
+    """(max_thrust N, available, throttle or None) of a trim's thrust; TrimError for negative thrust, or for
+    more than full throttle gives when ``thrust_limit == "propulsion"``."""
+    if thrust < 0.0:
+        raise TrimError(
+            f"thrust: trim at {speed:g} m/s, gamma {gamma:g} rad needs negative thrust ({thrust:.2f} N)")
+    max_thrust = propulsion.max_thrust(speed, rho)
+    available = thrust <= max_thrust
+    if thrust_limit == "propulsion" and not available:
+        raise TrimError(
+            f"thrust: trim at {speed:g} m/s, {altitude:g} m needs {thrust:.2f} N but full throttle "
+            f"gives {max_thrust:.2f} N")
+    throttle = propulsion.throttle_for_thrust(thrust, speed, rho) if available else None
+    return max_thrust, available, throttle

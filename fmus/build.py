@@ -14,25 +14,13 @@ import json
 import os
 import sys
 
-from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, ensure_artifacts,
-                             spec_by_key)
+from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError, aircraft_data_record,
+                             ensure_artifacts, provenance, spec_by_key, specs_for_aircraft)
 from fmus.packaging import sha256_of, validate
 
 BACKENDS = ("pythonfmu", "native")
 
 
-
-
-def _check_aircraft(aircraft):
-    """FmuBuildError unless the slaves can carry the aircraft: they name FASER's seven channels."""
-    from models.aircraft_data import load_aircraft
-    from models.plant import SURFACES
-    data = load_aircraft(aircraft)
-    if tuple(data.surfaces) != SURFACES:
-        raise FmuBuildError(
-            f"aircraft: {data.name} has the surfaces {', '.join(data.surfaces)}; the FMU slaves carry FASER's "
-            f"({', '.join(SURFACES)}), so its FMUs cannot be built yet (the 747 closed loop runs in Python: "
-            "python -m design fdi-sim --aircraft b747)")
 
 
 def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, only=None, aircraft="faser",
@@ -44,10 +32,18 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     Returns
     -------
     dict, the build manifest also written to ``out_dir/build_manifest.json``:
-    ``fmus`` {key: {file, model_identifier, sha256, artifacts}}
+    ``fmus`` {key: {file, model_identifier, sha256, artifacts}}, ``skipped`` {key: why} (FMUs the
+    aircraft cannot have, :func:`fmus.components.specs_for_aircraft`)
+
+    Raises
+    ------
+    FmuBuildError
+        A key of ``only`` the aircraft cannot have, or a failed step (one line).
+    ``aircraft_data`` {name, file, sha256, aero_tables, aero_tables_sha256} and
+    ``fmus`` {key: {file, model_identifier, sha256, artifacts, provenance}} (provenance: the aircraft
+    data and the design point, also in each FMU's model description)
     """
     from design.common.progress import ProgressBar
-    _check_aircraft(aircraft)
     if backend not in BACKENDS:
         raise FmuBuildError(f"backend: {backend!r} is not one of {', '.join(BACKENDS)}")
     if fmi_version not in (2, 3):
@@ -63,17 +59,30 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
     else:
         from fmus.pythonfmu.build import build_fmu
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
+    specs, skipped = specs_for_aircraft(specs, aircraft)
+    if only and skipped:
+        key, why = next(iter(skipped.items()))
+        raise FmuBuildError(f"only: no {key} FMU for {aircraft}: {why}")
+    for key, why in skipped.items():
+        if log is not None:
+            log.write(f"fmus build: {key} skipped: {why}\n")
     artifact_paths = ensure_artifacts(specs, artifacts_dir, aircraft, log)
     manifest = {"format": "fmu-build-manifest", "version": 1, "aircraft": aircraft, "backend": backend,
-                "fmi_version": fmi_version, "fmus": {}}
+                "fmi_version": fmi_version, "aircraft_data": aircraft_data_record(aircraft), "fmus": {}}
+    if skipped:
+        manifest["skipped"] = skipped
     old = _read_manifest(out_dir)
+    if old and old.get("aircraft", aircraft) != aircraft:
+        raise FmuBuildError(f"output: {out_dir} holds the FMUs of {old['aircraft']}, not {aircraft}; "
+                            "give another folder (-o)")
     with ProgressBar(len(specs), "building FMUs", stream=log) as bar:
         for spec in specs:
             path = build_fmu(spec, out_dir, artifact_paths, aircraft, substeps)
             manifest["fmus"][spec.key] = {
                 "file": os.path.basename(path), "model_identifier": spec.model_identifier,
                 "description": spec.description, "sha256": sha256_of(path),
-                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts}}
+                "artifacts": {a: sha256_of(artifact_paths[a]) for _, a in spec.artifacts},
+                "provenance": provenance(spec, artifact_paths, aircraft)}
             bar.update()
     if only and old:
         merged = dict(old.get("fmus", {}))

@@ -24,7 +24,8 @@ class FmuBuildError(ValueError):
 class DesignStep:
     """A design command that writes one artifact: ``python -m design <args...> -o <artifact>``.
 
-    ``args`` may contain ``{artifacts}`` (the artifacts folder) and ``{aircraft}``.
+    ``args`` may contain ``{artifacts}`` (the artifacts folder), ``{aircraft}``, ``{decay_rate}`` (FDI_DECAY_RATE)
+    and ``{<need>}`` (the path of the artifact ``<need>.json`` it needs).
     """
     artifact: str
     args: tuple
@@ -45,7 +46,10 @@ class FmuSpec:
         the slave's own module is added by fmus.pythonfmu.build.vendored_modules)
     design_modules : tuple of str, modules of the design package the slave imports (paths relative to design/)
         (every FMU carries the union of these over all specs, see vendored_modules)
-    artifacts : tuple of (resource name, artifact file name in the artifacts folder)
+    artifacts : tuple of (resource name, artifact file name in the artifacts folder; for an aircraft other
+        than FASER the file is ``<aircraft>_<name>``, see :func:`artifact_file`)
+    needs_surfaces : tuple of str, surfaces the slave names (an aircraft without them gets no such FMU,
+        see :func:`specs_for_aircraft`)
     """
     key: str
     script: str
@@ -55,17 +59,32 @@ class FmuSpec:
     artifacts: tuple = ()
     description: str = ""
     extra: dict = field(default_factory=dict)
+    needs_surfaces: tuple = ()
+    needs_propulsion: str = ""      # propulsion kind the design needs ("propeller": the envelope controller)
 
 
 DESIGN_STEPS = {
     "hinf_controller.json": DesignStep("hinf_controller.json", ("hinf", "--aircraft", "{aircraft}")),
+    "envelope_controller.json": DesignStep("envelope_controller.json", ("envelope-controller", "--aircraft",
+                                                                        "{aircraft}", "--no-steps", "--quiet")),
     "polytopic.json": DesignStep("polytopic.json", ("polytopic", "--aircraft", "{aircraft}", "--grid", "0")),
+    "lateral_controller.json": DesignStep("lateral_controller.json", ("lateral", "--aircraft", "{aircraft}",
+                                                                      "--quiet")),
+    "fdi_full_model.json": DesignStep("fdi_full_model.json", ("fdi-full-model", "--aircraft", "{aircraft}")),
+    "fdi_full_filters.json": DesignStep("fdi_full_filters.json", ("fdi", "{artifacts}/fdi_full_model.json",
+                                                                  "--decay-rate", "1.0", "--quiet"),
+                                        needs=("fdi_full_model.json",)),
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
     # take minutes to build up and to decay); the FDI FMU's default thresholds were measured for it
-    "fdi_filters.json": DesignStep("fdi_filters.json", ("fdi", "{artifacts}/fdi_model.json", "--decay-rate", "1.0",
+    "fdi_filters.json": DesignStep("fdi_filters.json", ("fdi", "{fdi_model}", "--decay-rate", "{decay_rate}",
                                                         "--quiet"), needs=("fdi_model.json",)),
 }
+
+#: Decay rate (1/s) of the FDI filter bank ``fmus build`` designs, per aircraft (default 1.0). FASER: poles
+#: near -1 1/s, for which the FDI FMU's default thresholds were measured; the 747: 0.5 1/s, the rate of its
+#: Python closed loop (``python -m design fdi-sim --aircraft b747``), whose residuals the scenarios' thresholds fit.
+FDI_DECAY_RATE = {"faser": 1.0, "b747": 0.5}
 
 FMU_SPECS = (
     FmuSpec("aircraft", "aircraft_fmu.py", "AircraftFmu",
@@ -77,16 +96,64 @@ FMU_SPECS = (
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/lti.py", "pythonfmu/lti_slave.py"),
             artifacts=(("hinf_controller.json", "hinf_controller.json"),),
             description="H-infinity LTI controller"),
+    FmuSpec("envelope_controller", "envelope_controller_fmu.py", "EnvelopeControllerFmu",
+            design_modules=("control/envelope_schedule.py",), needs_propulsion="propeller",
+            artifacts=(("envelope_controller.json", "envelope_controller.json"),),
+            description="envelope-wide gamma/speed tracking controller (LQI gains on a V x h grid)"),
     FmuSpec("gain_scheduled_controller", "gain_scheduled_controller_fmu.py", "GainScheduledControllerFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/gain_schedule.py"),
             artifacts=(("polytopic.json", "polytopic.json"),),
-            description="gain-scheduled (GS-dsc) state feedback of the polytopic design"),
+            description="gain-scheduled (GS-dsc) state feedback of the polytopic design",
+            needs_surfaces=("right_aileron", "left_aileron", "rudder")),
+    FmuSpec("lateral_controller", "lateral_controller_fmu.py", "LateralControllerFmu",
+            design_modules=("control/lateral_law.py",),
+            artifacts=(("lateral_controller.json", "lateral_controller.json"),),
+            description="scheduled lateral-directional controller: roll and heading hold, yaw damping",
+            needs_surfaces=("right_aileron", "left_aileron", "right_flap", "left_flap", "rudder"),
+            needs_propulsion="propeller"),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
-            design_modules=("fdi/filter_bank.py", "fdi/model.py", "common/json_files.py"),
+            design_modules=("fdi/filter_bank.py", "fdi/model.py", "fdi/stabilizer_lpv.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),
+    FmuSpec("fdi_full_bank", "fdi_full_bank_fmu.py", "FdiFullBankFmu",
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py", "pythonfmu/nominal_actuators.py"),
+            design_modules=("fdi/filter_bank.py", "fdi/full_scheduling.py"),
+            artifacts=(("fdi_full_filters.json", "fdi_full_filters.json"),
+                       ("fdi_full_model.json", "fdi_full_model.json")),
+            description="geometric FDI filter bank on the full model: all seven channels in isolable groups",
+            needs_surfaces=("right_aileron", "left_aileron", "right_flap", "left_flap", "rudder"),
+            needs_propulsion="propeller"),
+    FmuSpec("environment", "environment_fmu.py", "EnvironmentFmu",
+            description="Dryden turbulence and steady wind (the aircraft's wind inputs)"),
+    FmuSpec("sensors", "sensors_fmu.py", "SensorsFmu",
+            description="sensor models: noise, bias, quantisation, sample rate"),
 )
+
+
+def artifact_file(name, aircraft="faser"):
+    """File name of a design artifact in the artifacts folder: ``name`` for FASER, ``<aircraft>_<name>`` else."""
+    return name if aircraft == "faser" else f"{aircraft}_{name}"
+
+
+def specs_for_aircraft(specs, aircraft="faser"):
+    """(specs the aircraft can have, {key: why skipped}): a spec whose ``needs_surfaces`` the aircraft lacks
+    is skipped (the gain-scheduled regulator commands FASER's aileron pair and single rudder)."""
+    from models.aircraft_data import load_aircraft
+    data = load_aircraft(aircraft)
+    surfaces = data.surfaces
+    kept, skipped = [], {}
+    for spec in specs:
+        missing = [s for s in spec.needs_surfaces if s not in surfaces]
+        if spec.needs_propulsion and data.propulsion_kind != spec.needs_propulsion:
+            skipped[spec.key] = (f"{aircraft} has {data.propulsion_kind} propulsion; the design of this FMU "
+                                 f"needs {spec.needs_propulsion} (throttle limits)")
+        elif missing:
+            skipped[spec.key] = (f"{aircraft} has no {', '.join(missing)} (its surfaces: {', '.join(surfaces)}); "
+                                 f"the slave commands {', '.join(spec.needs_surfaces)}")
+        else:
+            kept.append(spec)
+    return kept, skipped
 
 
 def spec_by_key(key):
@@ -98,7 +165,9 @@ def spec_by_key(key):
 
 # ---------------------------------------------------------------------- design artifacts
 def ensure_artifacts(specs, artifacts_dir, aircraft="faser", log=sys.stderr):
-    """Run the design steps whose artifacts are missing; return {artifact name: path}."""
+    """Run the design steps whose artifacts are missing; return {artifact name: path}.
+
+    The path of artifact ``name`` is ``artifacts_dir/artifact_file(name, aircraft)``."""
     needed = []
     for spec in specs:
         for _, name in spec.artifacts:
@@ -113,7 +182,7 @@ def ensure_artifacts(specs, artifacts_dir, aircraft="faser", log=sys.stderr):
 def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     if name in paths:
         return
-    path = os.path.join(artifacts_dir, name)
+    path = os.path.join(artifacts_dir, artifact_file(name, aircraft))
     step = DESIGN_STEPS.get(name)
     if step is not None:
         for dep in step.needs:
@@ -121,7 +190,10 @@ def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     if not os.path.isfile(path):
         if step is None:
             raise FmuBuildError(f"artifact {name}: missing in {artifacts_dir} and no design step writes it")
-        args = [a.format(artifacts=artifacts_dir, aircraft=aircraft) for a in step.args]
+        fields = {"artifacts": artifacts_dir, "aircraft": aircraft,
+                  "decay_rate": repr(FDI_DECAY_RATE.get(aircraft, 1.0))}
+        fields.update({dep.removesuffix(".json"): paths[dep] for dep in step.needs})   # {fdi_model}: its path
+        args = [a.format(**fields) if "{" in a else a for a in step.args]
         cmd = [sys.executable, "-m", "design", *args, "-o", path]
         if log is not None:
             log.write(f"fmus build: {name} missing, running: python -m design {' '.join(args)} -o {path}\n")
@@ -135,25 +207,112 @@ def _ensure_one(name, artifacts_dir, aircraft, log, paths):
     paths[name] = path
 
 
+def operating_choices(data):
+    """(default trim condition {speed, altitude, gamma}, held surfaces {name: rad} or None, extra aircraft
+    outputs) of an aircraft, from its data file's ``controller`` block (FASER has none: DEFAULT_TRIM).
+
+    ``reference`` gives the default trim (the controller's design point), ``held`` the surfaces held in the
+    trim (the 747: the elevator at 0.0348 rad, the stabiliser trims), ``acceleration`` adds the aircraft
+    output ``Vdot_g`` (the controller's fifth measurement).
+    """
+    block = (getattr(data, "raw", None) or {}).get("controller") or {}
+    ref = block.get("reference") or {}
+    cond = dict(DEFAULT_TRIM)
+    if "speed_m_s" in ref:
+        cond["speed"] = float(ref["speed_m_s"])
+    if "altitude_m" in ref:
+        cond["altitude"] = float(ref["altitude_m"])
+    held = dict(block["held"]) if block.get("held") else None
+    extra = ["Vdot_g"] if block.get("acceleration") else []
+    return cond, held, extra
+def aircraft_data_record(aircraft="faser"):
+    """Which aircraft data an FMU is built from: {name, file, sha256} (and aero_tables, aero_tables_sha256).
+
+    ``aircraft`` is a known name (``models/data/<name>.json``) or the path of a data JSON file;
+    the files are named without their folder (no absolute path goes into an FMU).
+    """
+    import hashlib
+    import json
+    from models.aircraft_data import DATA_DIR, load_aircraft
+    data = load_aircraft(aircraft)          # validated (DataFileError naming the field otherwise)
+    path = aircraft if (os.sep in str(aircraft) or str(aircraft).endswith(".json")) else \
+        os.path.join(DATA_DIR, f"{aircraft}.json")
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    record = {"name": data.name if aircraft == path else aircraft, "file": os.path.basename(path),
+              "sha256": hashlib.sha256(raw).hexdigest()}
+    tables_name = json.loads(raw).get("aero_tables")
+    if isinstance(tables_name, str):                # the table file of a control-affine-tables aircraft
+        tables = os.path.join(os.path.dirname(os.path.abspath(path)), tables_name)
+        with open(tables, "rb") as fh:
+            record.update(aero_tables=os.path.basename(tables),
+                          aero_tables_sha256=hashlib.sha256(fh.read()).hexdigest())
+    return record
+
+
+def design_point(spec, artifact_paths, aircraft="faser"):
+    """The flight condition an FMU was designed or configured for: {speed_m_s, altitude_m, gamma_rad}
+    (plus ``region`` for the gain schedule), or None (the fault injector has none)."""
+    import json
+
+    def read(name):
+        with open(artifact_paths[name]) as fh:
+            return json.load(fh)
+    if spec.key == "aircraft":        # the trim of its default initial state
+        from models.aircraft_data import load_aircraft
+        cond = operating_choices(load_aircraft(aircraft))[0]
+        return {"speed_m_s": cond["speed"], "altitude_m": cond["altitude"], "gamma_rad": cond["gamma"]}
+    if spec.key == "hinf_controller":
+        ref = read("hinf_controller.json")["trim"]
+    elif spec.key == "gain_scheduled_controller":
+        art = read("polytopic.json")
+        ref = dict(art["derivatives"]["reference"], region=art["region"])
+    elif spec.key == "fdi_filter_bank":
+        ref = read("fdi_model.json")["reference"]
+    else:
+        return None
+    point = {k: float(ref.get(k, 0.0)) for k in ("speed_m_s", "altitude_m", "gamma_rad")}
+    if "region" in ref:
+        point["region"] = ref["region"]
+    return point
+
+
+def provenance(spec, artifact_paths, aircraft="faser"):
+    """What goes into an FMU's ``resources/provenance.json`` and its model description."""
+    return {"aircraft_data": aircraft_data_record(aircraft), "design_point": design_point(spec, artifact_paths, aircraft)}
+
+
 def aircraft_config(aircraft="faser", trim_condition=None, substeps=1):
-    """The aircraft FMU's ``artifacts/aircraft.json``: data name, default initial state (trim), substeps."""
+    """The aircraft FMU's ``artifacts/aircraft.json``: data name, default initial state (trim), substeps,
+    extra outputs (see :func:`operating_choices`)."""
     from design.flight.trim import trim
     from models.aircraft_data import load_aircraft
     from models.plant import AircraftPlant
     from models.rigid_body import RigidBodyModel
-    cond = dict(DEFAULT_TRIM, **(trim_condition or {}))
     data = load_aircraft(aircraft)
-    point = trim(RigidBodyModel(data), cond["speed"], cond["altitude"], cond["gamma"])
+    default, held, extra = operating_choices(data)
+    cond = dict(default, **(trim_condition or {}))
+    point = trim(RigidBodyModel(data), cond["speed"], cond["altitude"], cond["gamma"], held=held)
     x0 = initial_state_from_trim(AircraftPlant(data), point)
-    return {"format": "aircraft-fmu-config", "version": 1, "aircraft": aircraft,
-            "trim": point.as_dict(), "initial_state": x0.tolist(), "substeps": int(substeps)}
+    config = {"format": "aircraft-fmu-config", "version": 1, "aircraft": aircraft,
+              "trim": point.as_dict(), "initial_state": x0.tolist(), "substeps": int(substeps)}
+    if extra:
+        config["extra_outputs"] = extra
+    return config
+
+
+def channels_config(aircraft="faser"):
+    """The fault injector's ``artifacts/channels.json``: the aircraft's fault channels in models.faults order."""
+    from models.aircraft_data import load_aircraft
+    data = load_aircraft(aircraft)
+    return {"format": "fault-channels", "version": 1, "aircraft": aircraft,
+            "channels": ["thrust"] + list(data.surfaces)}
 
 
 def initial_state_from_trim(plant, point):
     """Plant state (19,) at a TrimPoint: rigid-body trim, actuators at the trim deflections, engine at trim thrust."""
-    from models.plant import SURFACES
     from models.rigid_body import STATE_NAMES as RIGID
     values = {name: float(point.x[i]) for i, name in enumerate(RIGID)}
-    values.update({s: float(point.u[1 + k]) for k, s in enumerate(SURFACES)})
+    values.update({s: float(point.u[1 + k]) for k, s in enumerate(plant.surfaces)})
     values["thrust"] = float(point.u[0])
     return plant.initial_state(values)

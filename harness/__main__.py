@@ -5,15 +5,23 @@ Commands
 run        co-simulate one scenario through the FMUs; writes DIR/timeseries.csv,
            DIR/summary.json and plots; prints the metrics table
 check      read a scenario and check its wiring without running it
+sweep      run a scenario at every trim of a speed x altitude grid; writes DIR/sweep.csv and heat maps
 hosts      run the same FMUs in other FMI hosts (fmpy container, fmu-manipulation-toolbox,
            fmi-sim) and compare them with the harness
+fault-table  the full-model FDI bank over seven channels x four fault kinds (and two fault-free
+           manoeuvres): detection, isolation, delay, other residuals against their thresholds
+campaign   run (or resume) a Monte Carlo campaign on Dask; writes DIR/runs.parquet,
+           DIR/statistics.json and plots
 ssp        write the scenario's closed loop as an SSP archive (SystemStructure.ssd and the FMUs)
 
 Exit status: 0 on success; 2 with one line on stderr for a bad scenario,
 impossible trim or wiring problem (nothing run); 1 when the run failed
-midway (the files hold what was logged, the line says why).
+midway (the files hold what was logged, the line says why); 130 when
+SIGINT (Ctrl-C) stopped it (the files hold what was logged, status
+``interrupted``).
 """
 import argparse
+import os
 import sys
 
 
@@ -28,19 +36,36 @@ def cmd_run(args):
 def cmd_check(args):
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import (check_aircraft, check_design_region, check_run_size, default_fmu_dir, fdi_thresholds,
+                             locate_fmus, trim_scenario)
     from harness.scenario import load_scenario
     from harness.wiring import check_wiring
     scenario = load_scenario(args.scenario)
-    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
+    if args.fmus is None:
+        args.fmus = default_fmu_dir(scenario.aircraft)
     paths = locate_fmus(scenario, args.fmus, build_missing=False)
-    inst = {"hinf": "controller", "gain_scheduled": "controller"}
+    check_aircraft(scenario, paths)
+    check_design_region(scenario, paths)
+    plant, _, initial, hold, trim_outputs = trim_scenario(scenario)
+    inst = {"hinf": "controller", "gain_scheduled": "controller", "envelope": "controller", "fdi_full": "fdi"}
     mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
-    wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, args.fmus, mds, initial, hold, fdi_params, trim_outputs,
+                                span=plant.data.b)
     plan = check_wiring(wiring, mds)
+    check_run_size(scenario, wiring)
     print(f"{scenario.name}: wiring ok; {len(wiring.connections)} connections, evaluation order "
           f"{' -> '.join(plan.order)}, {len(wiring.logs)} logged signals")
+    return 0
+
+
+def cmd_sweep(args):
+    from harness.sweep import format_sweep_table, run_sweep
+    rows = run_sweep(args.scenario, args.speeds, args.altitudes, args.output, fmu_dir=args.fmus,
+                     progress=not args.quiet)
+    print(format_sweep_table(rows))
+    print(f"wrote sweep.csv, sweep.json, sweep_*.png and {len(set(r['run_dir'] for r in rows))} run directories "
+          f"in {args.output}")
     return 0
 
 
@@ -88,6 +113,59 @@ def cmd_ssp(args):
     return 0
 
 
+def cmd_fault_table(args):
+    from harness.fault_table import KINDS, run_table, write_table
+    from models.faults import CHANNELS
+    for name, given, known in (("channels", args.channels, CHANNELS), ("kinds", args.kinds, KINDS)):
+        bad = [v for v in given or () if v not in known]
+        if bad:
+            raise ValueError(f"{name}: {bad[0]!r} is not one of {', '.join(known)}")
+    rows, thresholds = run_table(args.output, args.fmus, args.channels or CHANNELS, args.kinds or KINDS,
+                                 nominal=not args.no_nominal, progress=not args.quiet)
+    files = write_table(rows, thresholds, args.output)
+    with open(files[0]) as fh:
+        print(fh.read(), end="")
+    print(f"wrote {', '.join(os.path.basename(f) for f in files)} in {args.output}")
+    return 0
+
+
+def cmd_campaign(args):
+    from harness.campaign import run_campaign
+    stats = run_campaign(args.campaign, args.output, workers=args.workers, scheduler=args.scheduler,
+                         runs=args.runs, fmu_dir=args.fmus, progress=not args.quiet)
+    print(format_campaign_table(stats))
+    print(f"wrote runs.parquet, campaign.json, {', '.join(stats['files'])} in {args.output}")
+    return 0
+
+
+def format_campaign_table(stats):
+    """Plain-text summary of a campaign's statistics."""
+    lines = [f"campaign {stats['campaign']}: {stats['completed']} runs completed, {stats['failed']} failed, "
+             f"{stats['flight_hours']:.2f} flight hours"]
+    lines.append(f"{'channel':10s} {'kind':22s} {'runs':>5s} {'P(detect)':>9s} {'P(isolate)':>10s} "
+                 f"{'delay median':>12s} {'delay p90':>9s}")
+    for p in stats["per_fault"]:
+        d = p["delay"]
+        med = "-" if d["median_s"] is None else f"{d['median_s']:.2f} s"
+        p90 = "-" if d["p90_s"] is None else f"{d['p90_s']:.2f} s"
+        lines.append(f"{p['channel']:10s} {p['kind']:22s} {p['runs']:5d} {p['detection_probability']:9.2f} "
+                     f"{p['isolation_rate']:10.2f} {med:>12s} {p90:>9s}")
+    fa = stats["false_alarms"]
+    rate = "-" if fa["per_flight_hour"] is None else f"{fa['per_flight_hour']:.1f}"
+    lines.append(f"false alarms at the run thresholds: {fa['count']} ({rate} per flight hour)")
+    for ch, e in stats["roc"].items():
+        t = e["threshold_for_target"]
+        if t is None:
+            lines.append(f"residual.{ch}: no threshold in the grid meets {stats['target_false_alarms_per_hour']:g} "
+                         "false alarms per hour (widen fdi.roc_range)")
+        else:
+            pd = "-" if t["detection_probability"] is None else f"{t['detection_probability']:.2f}"
+            lines.append(f"residual.{ch}: threshold {t['threshold']:.4g} meets {t['false_alarms_per_hour']:.2f} "
+                         f"false alarms/h (target {stats['target_false_alarms_per_hour']:g}), detection "
+                         f"probability {pd}")
+    return "\n".join(lines)
+
+
 def build_parser():
     from harness.run import DEFAULT_FMU_DIR
     from design.common.cli_types import OneLineErrorParser
@@ -97,14 +175,24 @@ def build_parser():
     p = sub.add_parser("run", help="co-simulate a scenario through the FMUs")
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
-    p.add_argument("--fmus", default=DEFAULT_FMU_DIR, help=f"FMU folder (default {DEFAULT_FMU_DIR}; "
-                                                           "missing FMUs are built there)")
+    p.add_argument("--fmus", default=None, help=f"FMU folder (default {DEFAULT_FMU_DIR} for FASER, "
+                                                f"{DEFAULT_FMU_DIR}_<aircraft> for another aircraft; "
+                                                "missing FMUs are built there)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("check", help="check a scenario and its wiring without running it")
     p.add_argument("scenario")
-    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("--fmus", default=None, help="FMU folder (default: as for run)")
     p.set_defaults(func=cmd_check)
+    p = sub.add_parser("sweep", help="run a scenario at every trim of a speed x altitude grid")
+    p.add_argument("scenario", help="scenario TOML file (its trim is replaced at each grid point)")
+    p.add_argument("--speeds", type=float, nargs="+", required=True, help="trim airspeeds, m/s")
+    p.add_argument("--altitudes", type=float, nargs="+", required=True, help="trim altitudes, m")
+    p.add_argument("-o", "--output", type=output_dir, required=True,
+                   help="output folder (one run directory per trim inside)")
+    p.add_argument("--fmus", default=None, help="FMU folder (default: as for run)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("hosts", help="run the FMUs in other FMI hosts and compare with the harness")
     p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
@@ -118,15 +206,49 @@ def build_parser():
     p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
     p.add_argument("-o", "--output", required=True, type=output_file, help="the .ssp file to write")
     p.set_defaults(func=cmd_ssp)
+    p = sub.add_parser("fault-table", help="full-model FDI bank: seven channels x four fault kinds")
+    p.add_argument("-o", "--output", type=output_dir, required=True, help="output folder")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("--channels", nargs="+", default=None, help="subset of the channels (default all seven)")
+    p.add_argument("--kinds", nargs="+", default=None, help="subset of the fault kinds (default all four)")
+    p.add_argument("--no-nominal", action="store_true", help="skip the two fault-free runs")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_fault_table)
+    p = sub.add_parser("campaign", help="run or resume a Monte Carlo fault-detection campaign on Dask")
+    p.add_argument("campaign", help="campaign TOML file")
+    p.add_argument("-o", "--output", type=output_dir, required=True,
+                   help="campaign folder (an existing one is resumed)")
+    p.add_argument("--workers", type=positive_int, default=2, help="local cluster worker processes (default 2)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the file's runs)")
+    p.add_argument("--fmus", default=DEFAULT_FMU_DIR)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_campaign)
     return parser
 
 
+def positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def main(argv=None):
-    from harness.run import RunFailed
+    from harness.run import RunFailed, RunInterrupted
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as err:
+        sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
+        return 130
+    except KeyboardInterrupt:
+        sys.stderr.write(f"python -m harness {args.command}: interrupted (SIGINT)\n")
+        return 130
     except RunFailed as err:
         sys.stderr.write(f"python -m harness {args.command}: {str(err).splitlines()[0]}\n")
         return 1

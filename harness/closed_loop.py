@@ -5,50 +5,75 @@ Instances (FMU files under the FMU folder, see :data:`FMU_FILES`)::
     faults      FaultInjectorFmu   scenario faults in its slots
     aircraft    AircraftFmu        initial state = the scenario's trim
     controller  HinfControllerFmu | GainScheduledControllerFmu   (absent for "open_loop")
+    lateral     LateralControllerFmu   (when the scenario has lateral_controller)
+    fdi         FdiFilterBankFmu | FdiFullBankFmu ([fdi] bank = "full")   (when its FMU exists)
     fdi         FdiFilterBankFmu   (when its FMU exists)
+    environment EnvironmentFmu     (when the scenario has a [wind] table)
+    sensors     SensorsFmu         (when the scenario has a [sensors] table)
 
 Connections:
 
 * ``faults.<ch>.<field>`` -> ``aircraft.fault.<ch>.<field>`` for the seven
-  channels and the fields effectiveness, stuck, bias, additive;
-* controller input ``X_ref`` <- the master's reference ``X_ref`` (trim value
-  of X plus the scenario's commands); every other controller input ``X`` <-
-  ``aircraft.X``; controller outputs -> the aircraft commands of the same
-  name;
+  channels the injector has (thrust and the aircraft's six surfaces) and the
+  fields effectiveness, stuck, bias, additive;
+* controller (and lateral controller) input ``X_ref`` <- the master's
+  reference ``X_ref`` (trim value of X plus the scenario's commands); every
+  other controller input ``X`` <- ``aircraft.X``; controller outputs -> the
+  aircraft commands of the same name;
 * FDI filter bank inputs <- the aircraft output or controller output of
   the same name;
+* ``environment.wind.<x>`` -> ``aircraft.wind.<x>`` (without an environment
+  the aircraft's wind inputs are held at 0: calm air);
+* with sensors, ``aircraft.<s>`` -> ``sensors.true.<s>`` for every sensed
+  signal, and every controller or filter bank input ``<s>`` comes from
+  ``sensors.<s>`` (the measurement) instead of ``aircraft.<s>``;
 * aircraft commands no FMU drives are held at their trim value (constants);
 * every parameter ``trim.<signal>`` of any instance (the operating point of
-  the H-infinity controller and of the gain-scheduled regulator) is set to
-  the scenario's trim value of that signal (:func:`operating_point`); a
-  ``trim.*`` parameter naming no known signal is a WiringError.
+  the H-infinity controller, of the gain-scheduled regulator and of the
+  lateral controller) is set to the scenario's trim value of that signal
+  (:func:`operating_point`); a ``trim.*`` parameter naming no known signal
+  is a WiringError;
+* the lateral controller's ``heading_hold`` is off when the scenario gives
+  roll commands.
 
 Logged columns: every aircraft output under its own name, the controller's
 references and outputs, ``fault.<ch>`` (the injector's ``<ch>.active``
-truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``.
+truth, 0/1) and the filter bank's ``residual.<ch>`` and ``alarm.<ch>``;
+with an environment ``wind.<x>``, with sensors ``measured.<s>``.
 """
 import math
 import os
 
 from harness.wiring import Connection, Port, Wiring, WiringError
-from models.faults import CHANNELS, FAULT_KINDS
+from models.faults import FAULT_KINDS
+from models.turbulence import LEVELS as TURBULENCE_LEVELS
 
 FMU_FILES = {
     "aircraft": "AircraftFmu.fmu",
     "faults": "FaultInjectorFmu.fmu",
     "hinf": "HinfControllerFmu.fmu",
     "gain_scheduled": "GainScheduledControllerFmu.fmu",
+    "envelope": "EnvelopeControllerFmu.fmu",
+    "lateral": "LateralControllerFmu.fmu",
     "fdi": "FdiFilterBankFmu.fmu",
+    "fdi_full": "FdiFullBankFmu.fmu",
+    "environment": "EnvironmentFmu.fmu",
+    "sensors": "SensorsFmu.fmu",
 }
 FAULT_FIELDS = ("effectiveness", "stuck", "bias", "additive")
 NEVER = 1e9
+
+
+def fdi_key(scenario):
+    """Key of FMU_FILES for the scenario's FDI bank: ``fdi`` (longitudinal) or ``fdi_full``."""
+    return "fdi_full" if scenario.fdi_bank == "full" else "fdi"
 
 
 def fault_slot_parameters(faults):
     """FaultInjectorFmu slot parameters {variable: value} for a list of FaultSpec (at most 4)."""
     params = {}
     for k, f in enumerate(faults, start=1):
-        params[f"fault{k}.channel"] = CHANNELS.index(f.channel) + 1
+        params[f"fault{k}.channel"] = f.index + 1
         params[f"fault{k}.kind"] = FAULT_KINDS.index(f.kind) + 1
         params[f"fault{k}.start"] = f.start
         params[f"fault{k}.stop"] = f.stop if math.isfinite(f.stop) else NEVER
@@ -82,7 +107,7 @@ def operating_point(initial_state, hold_commands, trim_outputs=None, gamma=0.0):
 
 
 #: Reference signals named otherwise than the aircraft output they command.
-REFERENCE_ALIASES = {"speed_ref": "V"}
+REFERENCE_ALIASES = {"speed_ref": "V", "heading_ref": "psi", "roll_ref": "phi"}
 
 
 def trim_references(trim_outputs):
@@ -95,7 +120,7 @@ def trim_references(trim_outputs):
 
 
 def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hold_commands, fdi_parameters=None,
-                       trim_outputs=None):
+                       trim_outputs=None, span=1.0):
     """The Wiring of a scenario.
 
     Parameters
@@ -107,6 +132,7 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     hold_commands : dict, aircraft command name -> trim value
     fdi_parameters : dict, FDI FMU parameter -> value (thresholds), optional
     trim_outputs : dict, aircraft output -> value at the trim, optional (see :func:`operating_point`)
+    span : float, m, the aircraft's wing span (the environment's rotational gusts)
 
     Returns
     -------
@@ -115,11 +141,16 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
     instances = ["faults", "aircraft"]
     if scenario.controller != "open_loop":
         instances.append("controller")
+    if scenario.lateral_controller:
+        instances.append("lateral")
     if "fdi" in model_descriptions:
         instances.append("fdi")
+    for optional in ("environment", "sensors"):
+        if optional in model_descriptions:
+            instances.append(optional)
     fmus = {}
     for inst in instances:
-        key = scenario.controller if inst == "controller" else inst
+        key = scenario.controller if inst == "controller" else fdi_key(scenario) if inst == "fdi" else inst
         fmus[inst] = os.path.join(fmu_dir, FMU_FILES[key])
     names = {inst: {v.name: v for v in md.modelVariables} for inst, md in model_descriptions.items()}
 
@@ -130,31 +161,65 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         return [n for n, v in names[inst].items() if v.causality == "input"]
 
     w = Wiring(fmus=fmus)
-    for ch in CHANNELS:
+    channels = [n.removesuffix(".active") for n in outputs("faults") if n.endswith(".active")]   # the aircraft's
+    for ch in channels:
         for f in FAULT_FIELDS:
             w.connections.append(Connection(Port("faults", f"{ch}.{f}"), Port("aircraft", f"fault.{ch}.{f}")))
     aircraft_out = outputs("aircraft")
+    wind_inputs = [n for n in inputs("aircraft") if n.startswith("wind.")]
+    if "environment" in fmus:
+        env_out = set(outputs("environment"))
+        for name in wind_inputs:
+            if name in env_out:
+                w.connections.append(Connection(Port("environment", name), Port("aircraft", name)))
+        wind = scenario.wind
+        env = {"seed": scenario.seed, "turbulence.level": TURBULENCE_LEVELS.index(wind.turbulence),
+               "turbulence.airspeed": scenario.trim.speed, "turbulence.altitude": max(scenario.trim.altitude, 0.0),
+               "turbulence.span": span, "steady.north": wind.north, "steady.east": wind.east,
+               "steady.down": wind.down}
+        for p, v in env.items():
+            w.parameters[Port("environment", p)] = v
+    else:
+        for name in wind_inputs:
+            w.constants[Port("aircraft", name)] = 0.0
+    measured = {}          # signal -> Port it is read from by the controller and the filter bank
+    if "sensors" in fmus:
+        sensed = set(outputs("sensors"))
+        for name in aircraft_out:
+            if name in sensed:
+                w.connections.append(Connection(Port("aircraft", name), Port("sensors", f"true.{name}")))
+                measured[name] = Port("sensors", name)
+        w.parameters[Port("sensors", "seed")] = scenario.seed
+        for name, settings in scenario.sensors.items():
+            for f, v in settings.items():
+                if f"{name}.{f}" in names["sensors"]:
+                    w.parameters[Port("sensors", f"{name}.{f}")] = v
+
+    def measurement(name):
+        return measured.get(name, Port("aircraft", name))
+
     driven = set()
-    if "controller" in fmus:
-        for name in inputs("controller"):
+    controllers = [inst for inst in ("controller", "lateral") if inst in fmus]
+    for ctrl in controllers:
+        for name in inputs(ctrl):
             if name.endswith("_ref"):
-                w.sources[Port("controller", name)] = name
+                w.sources[Port(ctrl, name)] = name
             else:
-                w.connections.append(Connection(Port("aircraft", name), Port("controller", name)))
-        for name in outputs("controller"):
+                w.connections.append(Connection(measurement(name), Port(ctrl, name)))
+        for name in outputs(ctrl):
             if name in names["aircraft"]:
-                w.connections.append(Connection(Port("controller", name), Port("aircraft", name)))
+                w.connections.append(Connection(Port(ctrl, name), Port("aircraft", name)))
                 driven.add(name)
     for name, value in hold_commands.items():
         if name not in driven:
             w.constants[Port("aircraft", name)] = value
     if "fdi" in fmus:
-        controller_out = outputs("controller") if "controller" in fmus else []
+        controller_out = {name: ctrl for ctrl in controllers for name in outputs(ctrl)}
         for name in inputs("fdi"):
             if name in controller_out:
-                w.connections.append(Connection(Port("controller", name), Port("fdi", name)))
+                w.connections.append(Connection(Port(controller_out[name], name), Port("fdi", name)))
             elif name in aircraft_out:
-                w.connections.append(Connection(Port("aircraft", name), Port("fdi", name)))
+                w.connections.append(Connection(measurement(name), Port("fdi", name)))
             elif name in hold_commands:
                 w.constants[Port("fdi", name)] = hold_commands[name]
             # anything else stays unconnected: check_wiring names it
@@ -172,6 +237,8 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
                     raise WiringError(f"{inst}.{name}: no trim value for a signal {signal!r} (known: aircraft "
                                       f"outputs, commands and <signal>_ref)")
                 w.parameters[Port(inst, name)] = trim_values[signal]
+    if "lateral" in fmus and "heading_hold" in names["lateral"]:
+        w.parameters[Port("lateral", "heading_hold")] = not any(c.signal == "roll" for c in scenario.commands)
     for name, value in initial_state.items():
         w.parameters[Port("aircraft", f"x0.{name}")] = value
     w.parameters[Port("aircraft", "substeps")] = scenario.substeps
@@ -179,10 +246,14 @@ def closed_loop_wiring(scenario, fmu_dir, model_descriptions, initial_state, hol
         w.parameters[Port("faults", p)] = v
 
     w.logs = [(n, Port("aircraft", n)) for n in aircraft_out]
-    if "controller" in fmus:
-        w.logs += [(n, Port("controller", n)) for n in inputs("controller") if n.endswith("_ref")]
-        w.logs += [(n, Port("controller", n)) for n in outputs("controller")]
-    w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in CHANNELS]
+    for ctrl in controllers:
+        w.logs += [(n, Port(ctrl, n)) for n in inputs(ctrl) if n.endswith("_ref")]
+        w.logs += [(n, Port(ctrl, n)) for n in outputs(ctrl)]
+    w.logs += [(f"fault.{ch}", Port("faults", f"{ch}.active")) for ch in channels]
     if "fdi" in fmus:
         w.logs += [(n, Port("fdi", n)) for n in outputs("fdi")]
+    if "environment" in fmus:
+        w.logs += [(n, Port("environment", n)) for n in outputs("environment")]
+    if "sensors" in fmus:
+        w.logs += [(f"measured.{n}", port) for n, port in measured.items()]
     return w

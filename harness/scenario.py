@@ -7,14 +7,16 @@ Format (SI units; every key is checked, an unknown one is an error)::
     aircraft = "faser"
     stop_time = 120.0              # s, > 0
     step_size = 0.01               # s, communication step, > 0, <= stop_time
-    controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "open_loop"
+    controller = "hinf"            # optional: "hinf" (default), "gain_scheduled", "envelope", "open_loop"
+    lateral_controller = true      # optional: the scheduled lateral controller FMU (roll/heading hold,
+                                   # yaw damping); default: true when a heading or roll command is given
     substeps = 1                   # optional: RK4 steps of the aircraft per communication step
     [trim]
     speed = 25.0                   # m/s
     altitude = 100.0               # m
     gamma = 0.0                    # rad, optional
     [[command]]                    # zero or more; added to the trim value of the signal
-    signal = "gamma"               # "gamma" (rad) or "speed" (m/s)
+    signal = "gamma"               # "gamma" (rad), "speed" (m/s), "heading" or "roll" (rad; lateral controller)
     shape = "square"               # "step": amplitude for start <= t < stop;
                                    # "square": +amplitude / -amplitude alternating every period / 2
     start = 25.0                   # s
@@ -22,14 +24,25 @@ Format (SI units; every key is checked, an unknown one is an error)::
     amplitude = 0.05               # rad or m/s
     period = 20.0                  # s, square only (default 20)
     [[fault]]                      # zero to four (the fault injector's slots)
-    channel = "elevator"           # one of models.faults.CHANNELS
+    channel = "elevator"           # thrust or one of the aircraft's surfaces (its data file)
     kind = "loss_of_effectiveness" # or "stuck", "bias", "additive" (constant)
     start = 40.0                   # s
     stop = 70.0                    # s, > start (optional: never)
     magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
     [fdi]                          # optional
+    bank = "longitudinal"          # optional: "longitudinal" (default, elevator and thrust) or "full"
+                                   # (all seven channels in the groups Proposition 4 can isolate)
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
     grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
+    seed = 0                       # optional, integer >= 0: the random streams of turbulence and sensors
+    [wind]                         # optional: adds the environment FMU (Dryden turbulence, steady wind)
+    turbulence = "moderate"        # "none" (default), "light", "moderate", "severe" (MIL-F-8785C)
+    north = 0.0                    # m/s, steady wind towards north (also east, down), default 0
+    [sensors]                      # optional: adds the sensors FMU between the aircraft and its users
+    noise = 1.0                    # scale of models.sensors.NOMINAL_NOISE_STD (0: no noise), default 1
+    [sensors.q]                    # optional, per measured signal (models.sensors.SENSED):
+    noise = 0.002                  # 1-sigma white noise (overrides noise scale x nominal)
+    bias = 0.001                   # constant bias; quantum = resolution; period = sample period (s)
 
 :func:`load_scenario` returns a :class:`Scenario`; a bad file raises
 :class:`ScenarioError` with one line naming the key (``fault[1].magnitude:
@@ -41,13 +54,20 @@ import tomllib
 from dataclasses import dataclass, field
 
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
+from models.sensors import FIELDS as SENSOR_FIELDS, NOMINAL_NOISE_STD, SENSED
+from models.turbulence import LEVELS as TURBULENCE_LEVELS
 
-CONTROLLERS = ("hinf", "gain_scheduled", "open_loop")
-COMMAND_SIGNALS = ("gamma", "speed")
+CONTROLLERS = ("hinf", "gain_scheduled", "envelope", "open_loop")
+COMMAND_SIGNALS = ("gamma", "speed", "heading", "roll")
+LATERAL_SIGNALS = ("heading", "roll")
 COMMAND_SHAPES = ("step", "square")
 MAX_FAULTS = 4
 DEFAULT_SQUARE_PERIOD = 20.0
 DEFAULT_GRACE = 5.0
+#: Most communication steps a scenario may ask for (checked before anything runs; the memory a run's
+#: time series needs is checked against harness.run.MEMORY_BUDGET once the logged signals are known).
+MAX_STEPS = 10 ** 9
+FDI_BANKS = ("longitudinal", "full")
 
 
 class ScenarioError(ValueError):
@@ -88,9 +108,24 @@ class FaultSpec:
     start: float
     stop: float = math.inf
     magnitude: object = None
+    index: int = None        # position of the channel (thrust, then the aircraft's surfaces); None: by name in CHANNELS
+
+    def __post_init__(self):
+        if self.index is None and self.channel in CHANNELS:
+            self.index = CHANNELS.index(self.channel)
 
     def timed_fault(self):
-        return TimedFault(self.channel, self.kind, self.start, self.stop, self.magnitude)
+        """The models.faults.TimedFault (which names channels by position, FASER's names)."""
+        return TimedFault(CHANNELS[self.index], self.kind, self.start, self.stop, self.magnitude)
+
+
+@dataclass
+class WindSpec:
+    """Steady wind (m/s, NED) and the Dryden turbulence level."""
+    turbulence: str = "none"
+    north: float = 0.0
+    east: float = 0.0
+    down: float = 0.0
 
 
 @dataclass
@@ -103,10 +138,15 @@ class Scenario:
     commands: list = field(default_factory=list)
     faults: list = field(default_factory=list)
     controller: str = "hinf"
+    lateral_controller: bool = False
     substeps: int = 1
     thresholds: dict = field(default_factory=dict)
     grace: float = DEFAULT_GRACE
+    fdi_bank: str = "longitudinal"
     description: str = ""
+    seed: int = 0
+    wind: object = None         # WindSpec or None (no environment FMU)
+    sensors: object = None      # {signal: {noise, bias, quantum, period}} or None (no sensors FMU)
 
     @property
     def n_steps(self):
@@ -118,21 +158,32 @@ class Scenario:
         return trim_value + sum(c.value(t) for c in self.commands if c.signal == signal)
 
 
-TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "substeps",
-            "trim", "command", "fault", "fdi"}
+TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "lateral_controller", "substeps",
+            "trim", "command", "fault", "fdi", "seed", "wind", "sensors"}
 TRIM_KEYS = {"speed", "altitude", "gamma"}
 COMMAND_KEYS = {"signal", "shape", "start", "stop", "amplitude", "period"}
 FAULT_KEYS = {"channel", "kind", "start", "stop", "magnitude"}
-FDI_KEYS = {"thresholds", "grace"}
+FDI_KEYS = {"thresholds", "grace", "bank"}
+WIND_KEYS = {"turbulence", "north", "east", "down"}
+SENSOR_KEYS = set(SENSOR_FIELDS)
 
 
 def load_scenario(path):
     """Read and check a scenario TOML file -> Scenario (ScenarioError naming the key)."""
     try:
         with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
+            data = fh.read()
     except OSError as err:
         raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{path}: not a TOML text file: byte 0x{data[err.start]:02x} at offset {err.start} "
+                            f"is not UTF-8") from None
+    if "\x00" in text:
+        raise ScenarioError(f"{path}: not a TOML text file: NUL byte at offset {text.index(chr(0))}")
+    try:
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     default_name = os.path.splitext(os.path.basename(str(path)))[0]
@@ -183,6 +234,15 @@ def _table_list(raw, key):
     return v
 
 
+def aircraft_channels(aircraft):
+    """The fault channels of an aircraft (thrust, then its surfaces from its data file); ScenarioError if unknown."""
+    from models.aircraft_data import load_aircraft
+    try:
+        return ("thrust",) + tuple(load_aircraft(aircraft).surfaces)
+    except ValueError as err:
+        raise ScenarioError(f"aircraft: {str(err).split(': ', 1)[-1]}") from None
+
+
 def parse_scenario(raw, default_name="scenario"):
     """Check a parsed TOML dict -> Scenario (see the module docstring for the keys)."""
     _unknown_keys(raw, TOP_KEYS, "")
@@ -195,11 +255,16 @@ def parse_scenario(raw, default_name="scenario"):
     aircraft = raw.get("aircraft")
     if not isinstance(aircraft, str) or not aircraft:
         raise ScenarioError(f"aircraft: must be an aircraft name, got {aircraft!r}")
+    channels = aircraft_channels(aircraft)
     stop_time = _number(raw, "stop_time", "", positive=True)
     step_size = _number(raw, "step_size", "", positive=True)
     if step_size > stop_time:
         raise ScenarioError(f"step_size: {step_size:g} s is longer than stop_time {stop_time:g} s")
     n = stop_time / step_size
+    if not n <= MAX_STEPS:
+        raise ScenarioError(f"stop_time: {stop_time:g} s is more than {MAX_STEPS:.0e} steps of {step_size:g} s, the "
+                            f"most the harness runs (about {MAX_STEPS * 150e-6 / 3600:.0f} h at 150 us a step): "
+                            f"shorten stop_time or lengthen step_size")
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
         raise ScenarioError(f"step_size: stop_time {stop_time:g} s is not a whole number of steps of {step_size:g} s")
     controller = _choice(raw, "controller", CONTROLLERS, "", default="hinf")
@@ -237,9 +302,12 @@ def parse_scenario(raw, default_name="scenario"):
     for i, f in enumerate(fault_tables):
         where = f"fault[{i}]."
         _unknown_keys(f, FAULT_KEYS, where)
-        channel = _choice(f, "channel", CHANNELS, where)
+        channel = _choice(f, "channel", channels, where)
         kind = _choice(f, "kind", FAULT_KINDS, where)
         start = _number(f, "start", where, minimum=0.0)
+        if start >= stop_time:
+            raise ScenarioError(f"{where}start: {start:g} s is at or after stop_time {stop_time:g} s (the fault "
+                                f"would never act)")
         stop = _number(f, "stop", where, default=math.inf)
         if kind == "stuck":
             if "magnitude" in f:
@@ -247,7 +315,7 @@ def parse_scenario(raw, default_name="scenario"):
             magnitude = None
         else:
             magnitude = _number(f, "magnitude", where)
-        spec = FaultSpec(channel, kind, start, stop, magnitude)
+        spec = FaultSpec(channel, kind, start, stop, magnitude, index=channels.index(channel))
         try:
             spec.timed_fault()
         except FaultError as err:
@@ -255,6 +323,20 @@ def parse_scenario(raw, default_name="scenario"):
             raise ScenarioError(f"{where}{field_name if field_name in FAULT_KEYS else 'kind'}: "
                                 f"{str(err).split(': ', 1)[-1]}") from None
         faults.append(spec)
+
+    lateral_commands = sorted({c.signal for c in commands if c.signal in LATERAL_SIGNALS})
+    lateral = raw.get("lateral_controller", bool(lateral_commands))
+    if not isinstance(lateral, bool):
+        raise ScenarioError(f"lateral_controller: must be true or false, got {lateral!r}")
+    if lateral_commands and not lateral:
+        raise ScenarioError(f"lateral_controller: a {lateral_commands[0]} command needs the lateral controller "
+                            "(remove lateral_controller = false)")
+    if len(lateral_commands) > 1:
+        raise ScenarioError("command: heading and roll commands cannot be mixed (roll commands switch the "
+                            "heading hold off)")
+    if lateral and controller == "gain_scheduled":
+        raise ScenarioError("lateral_controller: the gain-scheduled regulator drives the ailerons and the rudder "
+                            "itself; use controller = \"hinf\" or \"open_loop\" with the lateral controller")
 
     fdi = raw.get("fdi", {})
     _unknown_keys(fdi, FDI_KEYS, "fdi.")
@@ -265,7 +347,36 @@ def parse_scenario(raw, default_name="scenario"):
     for key in thresholds:
         checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
+    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="longitudinal")
+
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
+        raise ScenarioError(f"seed: must be an integer in [0, 2^31), got {seed!r}")
+    wind = None
+    if "wind" in raw:
+        w = raw["wind"]
+        _unknown_keys(w, WIND_KEYS, "wind.")
+        wind = WindSpec(_choice(w, "turbulence", TURBULENCE_LEVELS, "wind.", default="none"),
+                        *(_number(w, k, "wind.", default=0.0) for k in ("north", "east", "down")))
+    sensors = parse_sensors(raw["sensors"]) if "sensors" in raw else None
 
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
                     commands=commands, faults=faults, controller=controller, substeps=substeps,
-                    thresholds=checked, grace=grace, description=description)
+                    thresholds=checked, grace=grace, description=description, seed=seed, wind=wind,
+                    sensors=sensors)
+
+
+def parse_sensors(table):
+    """The ``[sensors]`` table -> {signal: {noise, bias, quantum, period}} for every signal of SENSED."""
+    _unknown_keys(table, {"noise"} | set(SENSED), "sensors.")
+    scale = _number(table, "noise", "sensors.", default=1.0, minimum=0.0)
+    out = {}
+    for name in SENSED:
+        entry = table.get(name, {})
+        where = f"sensors.{name}."
+        _unknown_keys(entry, SENSOR_KEYS, where)
+        out[name] = {"noise": _number(entry, "noise", where, default=scale * NOMINAL_NOISE_STD[name], minimum=0.0),
+                     "bias": _number(entry, "bias", where, default=0.0),
+                     "quantum": _number(entry, "quantum", where, default=0.0, minimum=0.0),
+                     "period": _number(entry, "period", where, default=0.0, minimum=0.0)}
+    return out

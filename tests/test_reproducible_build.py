@@ -20,7 +20,8 @@ def _build(root, cwd):
                            "--artifacts", os.path.join(root, "design")], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr.count("missing, running: python -m design") == 4      # all four designs ran
+    from fmus.components import DESIGN_STEPS
+    assert proc.stderr.count("missing, running: python -m design") == len(DESIGN_STEPS)   # every design ran
     out = {}
     for sub in ("design", "fmus"):
         folder = os.path.join(root, sub)
@@ -37,8 +38,11 @@ def two_builds(tmp_path_factory):
 
 @pytest.mark.slow
 def test_two_builds_from_scratch_are_byte_identical(two_builds):
+    from fmus.components import FMU_SPECS
     (_, a), (_, b) = two_builds
-    assert sorted(a["fmus"]) == sorted(b["fmus"]) and len([n for n in a["fmus"] if n.endswith(".fmu")]) == 5
+    from fmus.components import FMU_SPECS
+    assert sorted(a["fmus"]) == sorted(b["fmus"])
+    assert len([n for n in a["fmus"] if n.endswith(".fmu")]) == len(FMU_SPECS)
     for sub in ("design", "fmus"):
         for name in a[sub]:
             assert a[sub][name] == b[sub][name], f"{sub}/{name} differs between the two builds"

@@ -24,8 +24,14 @@ loaded in one process.
 
 Error status: pythonfmu 0.7.0 turns ``do_step() -> False`` into
 ``fmi2Discard`` and an exception into ``fmi2Fatal`` (the exception text is
-lost). A slave therefore logs a one-line message at ``fmi2Error`` status
-naming the input or parameter, then returns False from ``do_step``
+lost: the binary logs only ``Fatal py exception encountered: [doStep]
+PyObject_CallMethod``). Subclasses implement :meth:`ProjectSlave.step`;
+the base's ``do_step`` (and its get/set methods) turn an exception nobody
+expected (a diverging state leaving the atmosphere model's range, a bug)
+into a logged fmi2Fatal message with the exception's type and text, then
+fail through :meth:`ProjectSlave.fail_fatal` (references pinned as below).
+Expected errors are not exceptions: a slave logs a one-line message at
+``fmi2Error`` status naming the input or parameter, then returns False from ``do_step``
 (the master sees ``fmi2Discard`` and the logged message); errors in the
 set-up (bad parameters) log the message and raise (``fmi2Fatal``) through
 :meth:`ProjectSlave.fail_setup`, which first pins the references pythonfmu
@@ -62,6 +68,8 @@ UNITS = {
 #: The project packages a slave may carry in its resources (checked against what is loaded).
 PROJECT_PACKAGES = ("models", "design", "fmus")
 MANIFEST = "project_code.json"
+PROVENANCE = "provenance.json"          # resources file: aircraft data and design point (see fmus.components)
+PROVENANCE_TOOL = "aircraft-lpv-fdi"    # VendorAnnotations/Tool name carrying it in the model description
 _GUID_NAMESPACE = uuid.UUID("6b1d6f0e-3c55-5d38-9a7e-0d5a1a2b3c4d")
 
 CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
@@ -158,6 +166,10 @@ class SlaveConfigurationError(ValueError):
     """A slave's resources or parameters are not usable; the message names the file or parameter."""
 
 
+class SlaveFailure(RuntimeError):
+    """An unexpected exception in a slave method, re-raised after its message was logged (fmi2Fatal)."""
+
+
 class VectorOutput:
     """Outputs computed together by one function, cached until :meth:`invalidate`.
 
@@ -215,10 +227,13 @@ class ProjectSlave(Fmi2Slave):
 
     Subclasses declare their variables with :meth:`add_real`,
     :meth:`add_integer` and :meth:`add_boolean` (never pythonfmu's
-    ``register_variable`` directly) and implement ``do_step``.
+    ``register_variable`` directly) and implement :meth:`step` (what
+    ``do_step`` runs).
     """
 
     author = "aircraft-lpv-fdi"
+    #: FMI variableNamingConvention; "flat" lets names carry characters such as "+" (group residuals)
+    naming_convention = "structured"
     license = "MIT"
     version = "1"
 
@@ -234,6 +249,7 @@ class ProjectSlave(Fmi2Slave):
         self._nonfinite = {}        # declaration index -> (name, value) of Real inputs set to NaN/inf
         self.project_code_warnings = []
         self._accessor_cache = {}
+        self.failed_fatally = False     # set by fail_fatal: no host call may follow
         self._last_call = {}        # (kind, type) -> (value references, accessors) of the last call
 
     # ------------------------------------------------------------------ life cycle
@@ -390,15 +406,42 @@ class ProjectSlave(Fmi2Slave):
         return read
 
     def get_real(self, vrs):
-        return self._reader(vrs, Real, float)()
+        try:
+            return self._reader(vrs, Real, float)()
+        except Exception as err:
+            self.fail_fatal(f"fmi2GetReal: {type(err).__name__}: {err}")
 
     def get_boolean(self, vrs):
-        return self._reader(vrs, Boolean, bool)()
+        try:
+            return self._reader(vrs, Boolean, bool)()
+        except Exception as err:
+            self.fail_fatal(f"fmi2GetBoolean: {type(err).__name__}: {err}")
+
+    # ------------------------------------------------------------------ stepping
+    def do_step(self, current_time, step_size):
+        """pythonfmu's entry point: :meth:`step`; an unexpected exception fails with its message logged."""
+        if self.failed_fatally:
+            self.note_call_after_fatal("fmi2DoStep")
+            return False
+        try:
+            return self.step(current_time, step_size)
+        except Exception as err:
+            self.fail_fatal(f"fmi2DoStep at t = {current_time:.6g} s: {type(err).__name__}: {err}")
+
+    def step(self, current_time, step_size):
+        """Advance from current_time by step_size (s); True, or False after logging why (fmi2Discard)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement step(current_time, step_size)")
 
     def get_integer(self, vrs):
         return [int(g()) for g in self._accessors(vrs, Integer, "get")]
 
     def set_real(self, vrs, values):
+        try:
+            self._set_real(vrs, values)
+        except Exception as err:
+            self.fail_fatal(f"fmi2SetReal: {type(err).__name__}: {err}")
+
+    def _set_real(self, vrs, values):
         for s, v in zip(self._accessors(vrs, Real, "set"), values):
             s(v)
         # Track non-finite inputs here, once per set, rather than reading every input at every step.
@@ -462,6 +505,27 @@ class ProjectSlave(Fmi2Slave):
         pin_before_fatal(self)
         raise SlaveConfigurationError(message)
 
+    def fail_fatal(self, message):
+        """Log ``message`` at fmi2Fatal status (the host sees the reason in full) and raise (fmi2Fatal).
+
+        For exceptions nobody expected; the references pythonfmu 0.7.0
+        releases twice are pinned first (:func:`pin_before_fatal`), so a host
+        that frees the instance afterwards (FMI 2.0 allows no call after
+        fmi2Fatal; some hosts free anyway) does not crash.
+        """
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.fatal)
+        self.failed_fatally = True
+        pin_before_fatal(self)
+        raise SlaveFailure(message)
+
+    def note_call_after_fatal(self, call):
+        """Log (fmi2Error) a call a host made after this instance returned fmi2Fatal (FMI 2.0 forbids it)."""
+        if self.failed_fatally:
+            self.log_error(f"{call} called after fmi2Fatal")
+
+    def terminate(self):
+        self.note_call_after_fatal("fmi2Terminate")
+
     def resource_path(self, *parts):
         """Absolute path of a file in the FMU's resources folder."""
         if self.resources is None:
@@ -519,6 +583,7 @@ class ProjectSlave(Fmi2Slave):
         """FMI 2.0 model description with units, dependencies and initial unknowns (see module doc)."""
         root = super().to_xml(model_options or {})
         root.attrib.pop("generationDateAndTime", None)
+        root.set("variableNamingConvention", self.naming_convention)
         names = {vr: v.name for vr, v in self.vars.items()}
         index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
         inputs = [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input]
@@ -558,8 +623,33 @@ class ProjectSlave(Fmi2Slave):
                 deps = inputs + params if deps is None else deps
                 _unknown(initial, index[name], sorted(index[d] for d in deps), names)
 
+        self._add_provenance(root)
         root.set("guid", "{" + str(self._content_guid(root)) + "}")
         return root
+
+    def _add_provenance(self, root):
+        """``VendorAnnotations/Tool[@name=aircraft-lpv-fdi]/Provenance`` with the aircraft data and design point of
+        ``resources/provenance.json`` (written by the build), when there is one."""
+        path = os.path.join(self.resources or "", PROVENANCE)
+        if not self.resources or not os.path.isfile(path):
+            return
+        with open(path) as fh:
+            record = json.load(fh)
+        annotations = Element("VendorAnnotations")
+        tool = SubElement(annotations, "Tool", name=PROVENANCE_TOOL)
+        holder = SubElement(tool, "Provenance")         # a Tool holds one element (FMI 2.0 schema)
+        data = record.get("aircraft_data") or {}
+        SubElement(holder, "AircraftData", {k: str(data[k]) for k in sorted(data)})
+        point = record.get("design_point")
+        if point:
+            attrib = {k: repr(float(v)) for k, v in sorted(point.items()) if not isinstance(v, dict)}
+            element = SubElement(holder, "DesignPoint", attrib)
+            for name, bounds in sorted((k, v) for k, v in point.items() if isinstance(v, dict)):
+                for key, (low, high) in sorted(bounds.items()):
+                    SubElement(element, "Range", {"group": name, "name": key, "min": repr(float(low)),
+                                                  "max": repr(float(high))})
+        position = list(root).index(root.find("ModelVariables"))
+        root.insert(position, annotations)
 
     def _content_guid(self, root):
         """Name-based UUID of the description (without guid) and of every resource file."""

@@ -68,16 +68,18 @@ from operator import itemgetter
 import numpy as np
 
 from design.fdi.filter_bank import FilterBank
-from design.fdi.model import SchedulingFunction
+from design.fdi.model import scheduling_from_block
 from models.atmosphere import density
-from models.plant import OUTPUT_NAMES as PLANT_OUTPUTS, SURFACES
 
 #: Default alarm thresholds (rad for the elevator residual, N for thrust), measured, not designed,
 #: for the bank that ``python -m fmus build`` designs (``python -m design fdi ... --decay-rate 1.0``,
-#: filter poles at about -1 1/s). Over the nominal library scenario (120 s, flight-path square wave
-#: of 0.05 rad) the largest |residual| was 1.6e-5 rad and 0.016 N; during an elevator loss of
-#: effectiveness the thrust residual leaks up to 0.052 N. The elevator threshold is 60 times its
-#: nominal peak; the thrust one 30 times its nominal peak and 10 times the leak; the smallest fault
+#: filter poles at about -1 1/s), at 25 m/s, 100 m. Over the nominal library scenario (120 s,
+#: flight-path square wave of 0.05 rad) the largest |residual| is 3.1e-5 rad and 0.0044 N (the bank
+#: over the whole region with the exact healthy model; 1.6e-5 rad and 0.016 N for the earlier bank over
+#: V 18-32 m/s, h 0-500 m); during the elevator loss of effectiveness of the library the thrust residual
+#: leaks up to 0.041 N. The elevator threshold is 30 times its nominal peak; the thrust one 100 times
+#: its nominal peak and 12 times the leak. At low speed the leak grows (0.9 N at 16 m/s, 3000 m): the
+#: envelope sweep scenario (harness/scenarios/envelope_faults.toml) sets 2e-3 rad and 1.2 N. The smallest fault
 #: peaks of the library are far above both (elevator bias 0.02 rad, thrust loss of effectiveness 0.5:
 #: 15 N). A bank designed otherwise (e.g. decay rate 0: poles near -5e-4 1/s, residuals 100 times
 #: smaller and slower) needs other thresholds: set them in the scenario's [fdi] table.
@@ -104,12 +106,14 @@ class FdiFilterBankFmu(ProjectSlave):
         self.bank = FilterBank(bank)
         block = model["scheduling"]
         plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # the nominal actuators, engine
-        self.scheduling = SchedulingFunction.from_block(block, aero=plant.rigid_body.aero)
-        units = dict(zip(model["outputs"], model.get("output_units", [])))
+        self.scheduling = scheduling_from_block(block, aero=plant.rigid_body.aero)   # by its evaluator
+        units = dict(zip(model["states"], model.get("state_units", [])))     # outputs that are states
+        units.update(zip(model["outputs"], model.get("output_units", [])))
         units.update(zip(model["inputs"], model.get("input_units", [])))
-        fault_units = {f["name"]: f.get("units", "1") for f in model.get("faults", [])}
+        fault_units = {f["name"]: f.get("units", f.get("unit", "1")) for f in model.get("faults", [])}
         fictitious = model.get("fictitious_input", {})
-        plant_outputs = set(PLANT_OUTPUTS)
+        plant_outputs = set(plant.output_names)       # this aircraft's (surfaces from its data)
+        surfaces = plant.surfaces
         self.y_names = list(bank.get("outputs", model["outputs"]))
         self.u_model = list(bank.get("inputs", model["inputs"]))
         self.sched_names = list(model["scheduling"].get("signals", ("V", "alpha", "theta", "h")))
@@ -143,8 +147,8 @@ class FdiFilterBankFmu(ProjectSlave):
         for name in self.u_model:
             if name == fictitious.get("name"):
                 self.channels.append(None)
-            elif name in SURFACES:
-                self.channels.append(("surface", SURFACES.index(name)))
+            elif name in surfaces:
+                self.channels.append(("surface", surfaces.index(name)))
             elif name == "thrust":
                 self.channels.append(("thrust", None))
             else:
@@ -161,9 +165,11 @@ class FdiFilterBankFmu(ProjectSlave):
         self.x_index = [self.input_names.index(n) for n in self.x_names]
         self.s_index = [self.input_names.index(n) for n in self.sched_names]
         start = self._start_values(model)
-        start["elevator_cmd"], start["thrust_cmd"] = start["delta_elevator"], start["thrust"]
+        for name in self.u_model:         # a command starts where its measured actuator output does
+            start[f"{name}_cmd"] = start.get(plant_signal(name, plant_outputs), 0.0)
         self.inputs = [start.get(n, 0.0) for n in self.input_names]
-        self.surf = [0.0] * len(SURFACES)         # nominal surface positions (rad)
+        self.n_surfaces = len(surfaces)
+        self.surf = [0.0] * self.n_surfaces       # nominal surface positions (rad)
         self.thrust_state = 0.0                   # nominal engine thrust (N)
         self.substeps = 1
         self.faults = list(self.bank.faults)
@@ -236,6 +242,8 @@ class FdiFilterBankFmu(ProjectSlave):
         start = {"V": ref.get("speed_m_s", 25.0), "alpha": ref.get("alpha_rad", 0.0), "q": 0.0,
                  "theta": ref.get("theta_rad", 0.0), "h": ref.get("altitude_m", 0.0),
                  "delta_elevator": ref.get("elevator_rad", 0.0), "thrust": ref.get("thrust_N", 0.0)}
+        if "stabilizer_rad" in ref:
+            start["delta_stabilizer"] = ref["stabilizer_rad"]
         return start
 
     # ------------------------------------------------------------------ plumbing
@@ -295,14 +303,14 @@ class FdiFilterBankFmu(ProjectSlave):
         """w = P x and the nominal actuators at the measured outputs, from the current inputs."""
         x0 = np.array([self.inputs[i] for i in self.x_index])
         self.w[:] = self.bank.initial_state(x0) if self.bank.P is not None else 0.0
-        self.surf = [0.0] * len(SURFACES)
+        self.surf = [0.0] * self.n_surfaces
         for j, ch in enumerate(self.channels):
             if ch is not None and ch[0] == "surface":
                 self.surf[ch[1]] = float(self.inputs[self.u_index[j]])
             elif ch is not None:
                 self.thrust_state = float(self.inputs[self.u_index[j]])
 
-    def do_step(self, current_time, step_size):
+    def step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         try:

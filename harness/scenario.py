@@ -361,9 +361,9 @@ def parse_scenario(raw, default_name="scenario"):
     sensors = parse_sensors(raw["sensors"]) if "sensors" in raw else None
 
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
-                    commands=commands, faults=faults, controller=controller, substeps=substeps,
-                    thresholds=checked, grace=grace, description=description, seed=seed, wind=wind,
-                    sensors=sensors)
+                    commands=commands, faults=faults, controller=controller, lateral_controller=lateral,
+                    substeps=substeps, thresholds=checked, grace=grace, fdi_bank=fdi_bank,
+                    description=description, seed=seed, wind=wind, sensors=sensors)
 
 
 def parse_sensors(table):

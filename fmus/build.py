@@ -55,11 +55,16 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
         from fmus.pythonfmu.describe import describe_slave
 
         def build_fmu(spec, out, paths, ac, sub):      # the variables and numbers of the pythonfmu slave, in C
-            return build_native_fmu(spec, out, describe_slave(spec, paths, ac, sub), fmi_version)
+            return build_native_fmu(spec, out, describe_slave(spec, paths, ac, sub), fmi_version,
+                                    provenance(spec, paths, ac))
     else:
         from fmus.pythonfmu.build import build_fmu
     specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
     specs, skipped = specs_for_aircraft(specs, aircraft)
+    if backend == "native":             # components without C yet: skipped, and said so on stderr
+        from fmus.native.build import not_covered
+        skipped.update({s.key: not_covered(s) for s in specs if not_covered(s)})
+        specs = [s for s in specs if not not_covered(s)]
     if only and skipped:
         key, why = next(iter(skipped.items()))
         raise FmuBuildError(f"only: no {key} FMU for {aircraft}: {why}")

@@ -79,6 +79,12 @@ import numpy as np
 from harness.wiring import Port
 
 
+#: The callbacks last given to fmpy's logger proxy (``fmpy.logging.addLoggerProxy``): the proxy stores their
+#: logger in a process-wide global and every fmpy FMU instantiated later with fmpy's default callbacks logs
+#: through it, so it is kept alive here after its master is gone (freed, it crashed the next FMU that logged).
+_PROXIED = []
+
+
 class SimulationError(RuntimeError):
     """A co-simulation that stopped before its end; the message says where and why."""
 
@@ -350,6 +356,7 @@ class Master:
         try:
             from fmpy.logging import addLoggerProxy
             addLoggerProxy(byref(cb))
+            _PROXIED[:] = [cb]          # fmpy's proxy keeps this logger in one global: it must outlive the master
         except Exception:                               # pragma: no cover - fmpy without the proxy
             pass
         self._callbacks = cb

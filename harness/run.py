@@ -182,6 +182,22 @@ def _check_fmu_aircraft(scenario, fmu_dir):
                             f"{scenario.aircraft} -o DIR and pass --fmus DIR)")
 
 
+def _native_build(fmu_dir):
+    """The build manifest of a folder of native FMUs (None for pythonfmu FMUs or no manifest);
+    ScenarioError for native FMI 3.0 FMUs (the harness master drives FMI 2.0)."""
+    try:
+        with open(os.path.join(fmu_dir, "build_manifest.json")) as fh:
+            manifest = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    if manifest.get("backend") != "native":
+        return None
+    if manifest.get("fmi_version", 2) != 2:
+        raise ScenarioError(f"fmus: {fmu_dir} holds FMI {manifest['fmi_version']}.0 FMUs; the harness master "
+                            "drives FMI 2.0 (build them with python -m fmus build --backend native --fmi-version 2)")
+    return manifest
+
+
 def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built).
 
@@ -191,6 +207,7 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     if fmu_dir is None:
         fmu_dir = default_fmu_dir(scenario.aircraft)
     _check_fmu_aircraft(scenario, fmu_dir)
+    native = _native_build(fmu_dir)          # a native folder holds what its build made: nothing is added
     keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
     keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = {"aircraft": "aircraft", "faults": "fault_injector", "hinf": "hinf_controller",
@@ -203,6 +220,11 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
         keys.append(fdi)
     missing = [k for k in keys if not os.path.isfile(os.path.join(fmu_dir, FMU_FILES[k]))]
+    if missing and native is not None:
+        k = missing[0]
+        why = native.get("skipped", {}).get(spec_key[k])
+        raise ScenarioError(f"{spec_key[k]}: the scenario needs {FMU_FILES[k]}, which the native FMU folder "
+                            f"{fmu_dir} lacks" + (f" (build: {why})" if why else ""))
     if missing and build_missing:
         buildable = [spec_key[k] for k in missing if spec_key[k] in known]
         if buildable:
@@ -274,7 +296,9 @@ def fmu_provenance(path):
     from fmus.pythonfmu.slave_base import PROVENANCE_TOOL
     with zipfile.ZipFile(path) as z:
         root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    tool = root.find(f"VendorAnnotations/Tool[@name='{PROVENANCE_TOOL}']/Provenance")
+    tool = root.find(f"VendorAnnotations/Tool[@name='{PROVENANCE_TOOL}']/Provenance")       # FMI 2.0
+    if tool is None:
+        tool = root.find(f"Annotations/Annotation[@type='{PROVENANCE_TOOL}']/Provenance")   # FMI 3.0
     if tool is None or tool.find("AircraftData") is None:
         return None
     point = tool.find("DesignPoint")

@@ -11,6 +11,7 @@ import tempfile
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ARTIFACTS = os.path.join(REPO, "build", "design")
+_PROXIED = []
 
 
 @functools.lru_cache(maxsize=None)
@@ -46,6 +47,7 @@ class SingleFmu:
         from fmpy.logging import addLoggerProxy
         addLoggerProxy(byref(cb))
         self._cb = cb
+        _PROXIED[:] = [cb]          # fmpy's proxy keeps the logger in a process-wide global (harness.master._PROXIED)
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.fmu.instantiate(callbacks=cb, loggingOn=True)
@@ -95,9 +97,10 @@ def assert_step_fails_naming(f, t, h, text):
 
 
 @functools.lru_cache(maxsize=None)
-def built_native_fmus(fmi_version=2):
-    """Folder holding every native (C) FMU of fmus.build.FMU_SPECS for an FMI version (built once per process)."""
+def built_native_fmus(fmi_version=2, aircraft="faser"):
+    """Folder holding every native (C) FMU the native backend builds for an aircraft and an FMI version
+    (built once per process)."""
     from fmus.build import build_fmus
-    out = tempfile.mkdtemp(prefix=f"test_native_fmi{fmi_version}_")
-    build_fmus(out, ARTIFACTS, log=None, backend="native", fmi_version=fmi_version)
+    out = tempfile.mkdtemp(prefix=f"test_native_{aircraft}_fmi{fmi_version}_")
+    build_fmus(out, ARTIFACTS, aircraft=aircraft, log=None, backend="native", fmi_version=fmi_version)
     return out

@@ -9,6 +9,7 @@ import csv
 import shutil
 import glob
 import json
+import math
 import os
 import subprocess
 import tempfile
@@ -35,14 +36,37 @@ def _run(scenario, fmu_dir, out):
     return run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
 
 
+#: Scenarios whose FMUs the native backend does not build yet -> the component the harness must name when it
+#: refuses to run them from a native folder (or, for another aircraft, the build error's subject).
+NOT_NATIVE_YET = {"envelope_climb": "envelope_controller", "envelope_faults": "envelope_controller",
+                  "heading_change": "lateral_controller", "roll_step": "lateral_controller",
+                  "b747_both": "aircraft", "b747_elevator": "aircraft",
+                  "b747_nominal": "aircraft", "b747_thrust": "aircraft"}
+
+
+def _scenario_aircraft(scenario):
+    from harness.scenario import load_scenario
+    return load_scenario(scenario).aircraft
+
+
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[os.path.basename(s)[:-5] for s in SCENARIOS])
 def test_native_loop_equals_pythonfmu_loop(scenario):
     """Plant states within 1e-9 of their largest magnitude over the run, residuals within 1e-9 of the threshold,
-    the same detections, delays and false alarms."""
+    the same detections, delays and false alarms. A scenario the native backend cannot run yet is refused
+    with one line naming the component."""
+    from fmus.components import FmuBuildError
+    from harness.scenario import ScenarioError
     from models.plant import STATE_NAMES
+    name, aircraft = os.path.basename(scenario)[:-5], _scenario_aircraft(scenario)
+    if name in NOT_NATIVE_YET:
+        component = NOT_NATIVE_YET[name]
+        with tempfile.TemporaryDirectory() as tmp, pytest.raises((ScenarioError, FmuBuildError)) as err:
+            _run(scenario, built_native_fmus(2, aircraft), os.path.join(tmp, "c"))
+        assert str(err.value).startswith(component + ":") and "\n" not in str(err.value), str(err.value)
+        return
     with tempfile.TemporaryDirectory() as tmp:
-        s_py = _run(scenario, built_fmus(), os.path.join(tmp, "py"))
-        s_c = _run(scenario, built_native_fmus(2), os.path.join(tmp, "c"))
+        s_py = _run(scenario, built_fmus(aircraft), os.path.join(tmp, "py"))
+        s_c = _run(scenario, built_native_fmus(2, aircraft), os.path.join(tmp, "c"))
         names_py, py = _timeseries(os.path.join(tmp, "py", "timeseries.csv"))
         names_c, c = _timeseries(os.path.join(tmp, "c", "timeseries.csv"))
     assert names_c == names_py and c.shape == py.shape
@@ -217,6 +241,36 @@ def test_invalid_effectiveness_refuses_the_step_naming_the_input():
         assert_step_fails_naming(f, 0.0, 0.01, "input fault.elevator.effectiveness: 1.5 is outside [0, 1]")
     finally:
         f.close()
+
+
+def test_native_aircraft_in_wind_equals_the_pythonfmu_aircraft():
+    """Wind inputs: a gust (body u, v, w and p, q, r, varying every step) and a steady wind, then calm air
+    again; every state of the native aircraft equals the pythonfmu aircraft's to 1e-12 relative; a steady
+    gust changes the air-relative state."""
+    from models.plant import STATE_NAMES
+    from models.rigid_body import WIND_NAMES
+    paths = [os.path.join(built_fmus(), "AircraftFmu.fmu"), os.path.join(built_native_fmus(2), "AircraftFmu.fmu")]
+    fmus = [SingleFmu(p, f"wind{i}") for i, p in enumerate(paths)]
+    runs = [[], []]
+    try:
+        for f in fmus:
+            f.initialize()
+        for k in range(300):
+            t = 0.01 * k
+            gust = [1.5 * math.sin(2.1 * t), 0.7 * math.cos(1.3 * t), -1.1 * math.sin(0.9 * t + 0.4),
+                    0.02 * math.sin(3.0 * t), -0.03 * math.cos(2.0 * t), 0.01 * math.sin(t)] if k < 200 else [0.0] * 6
+            wind = dict(zip(WIND_NAMES, gust + ([3.0, -2.0, 0.5] if k < 250 else [0.0] * 3)))
+            for f, run in zip(fmus, runs):
+                f.set(**{f"wind.{n}": v for n, v in wind.items()})
+                f.fmu.doStep(t, 0.01)
+                run.append(f.get(list(STATE_NAMES)))
+    finally:
+        for f in fmus:
+            f.close()
+    py, c = np.array(runs[0]), np.array(runs[1])
+    scale = np.maximum(np.abs(py).max(axis=0), 1e-300)
+    assert np.all(np.abs(c - py) <= 1e-12 * scale), np.abs(c - py).max(axis=0) / scale
+    assert np.abs(py[199, :3] - py[0, :3]).max() > 1e-3          # the gust did move the air-relative state
 
 
 def test_fmi3_aircraft_simulated_by_fmpy_equals_the_python_plant():

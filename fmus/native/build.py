@@ -7,6 +7,7 @@ The compiler is ``$CC`` (default ``cc``) with ``-std=c99 -O2 -Wall -Wextra -Werr
 ones fmpy ships (``fmpy/c-code``), copied into ``sources/`` so that the sources compile anywhere.
 """
 import hashlib
+import json
 import os
 import platform
 import subprocess
@@ -49,14 +50,24 @@ def compiler():
     return os.environ.get("CC", "cc")
 
 
-def build_native_fmu(spec, out_dir, described, fmi_version=2):
+def not_covered(spec):
+    """Why the native backend cannot build ``spec`` (one line), or None when it has C for it."""
+    if spec.key in GENERATORS:
+        return None
+    return "the native backend has no C implementation of this FMU yet (use --backend pythonfmu)"
+
+
+def build_native_fmu(spec, out_dir, described, fmi_version=2, provenance=None):
     """Build, normalise and validate one native FMU; returns its path.
 
     ``described``: (slave, FMI 2.0 description root) of the FMU's pythonfmu slave
     (:func:`fmus.pythonfmu.describe.describe_slave`), the source of its variables and numbers.
+    ``provenance``: the record of :func:`fmus.components.provenance`, written to
+    ``resources/provenance.json`` as the pythonfmu FMUs have it (also in the model description,
+    taken from the slave's).
     """
-    if spec.key not in GENERATORS:
-        raise FmuBuildError(f"{spec.key}: the native backend has no C implementation of this FMU yet")
+    if not_covered(spec):
+        raise FmuBuildError(f"{spec.key}: {not_covered(spec)}")
     if fmi_version not in (2, 3):
         raise FmuBuildError(f"fmi-version: must be 2 or 3, got {fmi_version!r}")
     c_file, generator = GENERATORS[spec.key]
@@ -87,6 +98,10 @@ def build_native_fmu(spec, out_dir, described, fmi_version=2):
         for name, data in sources.items():
             with open(os.path.join(src_dir, name), "wb") as fh:
                 fh.write(data)
+        if provenance is not None:
+            os.makedirs(os.path.join(tmp, "resources"))
+            with open(os.path.join(tmp, "resources", "provenance.json"), "w") as fh:
+                json.dump(provenance, fh, indent=1, sort_keys=True)
         if fmi_version == 3:
             with open(os.path.join(src_dir, "buildDescription.xml"), "wb") as fh:
                 fh.write(to_bytes(build_description(spec.model_identifier, sorted(sources))))

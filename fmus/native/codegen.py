@@ -128,6 +128,7 @@ def check_plant_supported(plant, what):
 def aircraft_lines(desc):
     from models.faults import CHANNELS
     from models.plant import OUTPUT_NAMES, STATE_NAMES, COMMAND_NAMES
+    from models.rigid_body import WIND_NAMES
     slave = desc.slave
     vr = desc.vr
     check_plant_supported(slave.plant, "aircraft")
@@ -138,6 +139,7 @@ def aircraft_lines(desc):
     for field in ("effectiveness", "stuck", "bias", "additive"):
         lines.append(_ints(f"VR_FAULT_{field.upper()}", [vr(f"fault.{ch}.{field}") for ch in CHANNELS]))
     lines.append(_ints("VR_OUTPUT", [vr(n) for n in OUTPUT_NAMES]))
+    lines.append(_ints("VR_WIND", [vr(f"wind.{n}") for n in WIND_NAMES]))
     return lines
 
 
@@ -177,6 +179,11 @@ def filter_bank_lines(desc):
         raise FmuBuildError("fdi_filter_bank: filters[].P missing (w(0) = P x(0))")
     kinds = [0 if ch is None else (2 if ch[0] == "thrust" else 1) for ch in s.channels]
     surf = [ch[1] if ch is not None and ch[0] == "surface" else -1 for ch in s.channels]
+    from design.fdi.model import PARAMETERS, SchedulingFunction
+    if type(sched) is not SchedulingFunction or list(bank.parameter_names) != list(PARAMETERS):
+        raise FmuBuildError(f"fdi_filter_bank: scheduling by {type(sched).__name__} (the model file's evaluator) "
+                            f"with parameters {list(bank.parameter_names)}; the C (fmus/native/c/filter_bank.c) "
+                            f"evaluates design.fdi.model's SchedulingFunction ({', '.join(PARAMETERS)})")
     pieces = np.array(sched._pieces, float)               # (intervals, 6, 4)
     plant = AircraftPlant(s.propulsion.data)
     check_plant_supported(plant, "fdi_filter_bank")

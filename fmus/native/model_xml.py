@@ -6,7 +6,9 @@ the co-simulation capabilities of the native code and a guid of the
 description and the sources. FMI 3.0: the same variables (Real -> Float64,
 Integer -> Int32, Boolean), value references, units, causality,
 variability, start values, outputs and initial unknowns with their
-dependencies given by value reference.
+dependencies given by value reference; the slave's ``VendorAnnotations``
+tools (the provenance: aircraft data and design point) become
+``Annotations/Annotation`` elements of the same type and content.
 """
 import copy
 import hashlib
@@ -106,6 +108,11 @@ def fmi3_description(desc, model_identifier, sources_digest):
             if deps:
                 a["dependenciesKind"] = " ".join("dependent" for _ in deps)
             SubElement(structure, new, a)
+    tools = src.findall("VendorAnnotations/Tool")       # the provenance (aircraft data, design point); last in FMI 3
+    if tools:
+        annotations = SubElement(root, "Annotations")
+        for tool in tools:
+            SubElement(annotations, "Annotation", type=tool.get("name")).extend(copy.deepcopy(list(tool)))
     token = content_guid(tostring(root), sources_digest)
     root.set("instantiationToken", token)
     return root, token

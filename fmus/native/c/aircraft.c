@@ -131,10 +131,10 @@ int model_exit_initialization(Instance *inst)
 int model_do_step(Instance *inst, double t, double h)
 {
     Aircraft *a = (Aircraft *)inst->model;
-    double cmd[PLANT_N_COMMANDS];
+    double cmd[PLANT_N_COMMANDS], wind[PLANT_N_WIND];
     Faults f;
     char err[300];
-    int i;
+    int i, calm = 1;      /* calm air: the no-wind arithmetic (the slave passes None) */
     if (a->failed) {
         rt_log(inst, ST_ERROR, "the FMU failed in an earlier step; reset or re-instantiate it");
         return ST_DISCARD;
@@ -144,7 +144,12 @@ int model_do_step(Instance *inst, double t, double h)
         return ST_DISCARD;
     }
     for (i = 0; i < PLANT_N_COMMANDS; i++) cmd[i] = inst->v[VR_COMMAND[i]];
-    if (plant_step_rk4(&PLANT_DATA, &a->prop, a->x, cmd, &f, h, (int)inst->v[VR_SUBSTEPS], err, sizeof err)) {
+    for (i = 0; i < PLANT_N_WIND; i++) {
+        wind[i] = inst->v[VR_WIND[i]];
+        calm = calm && wind[i] == 0.0;
+    }
+    if (plant_step_rk4(&PLANT_DATA, &a->prop, a->x, cmd, &f, calm ? NULL : wind, h, (int)inst->v[VR_SUBSTEPS], err,
+                       sizeof err)) {
         a->failed = 1;
         rt_log(inst, ST_ERROR, "step at t = %.6g s: %s", t, err);
         return ST_DISCARD;

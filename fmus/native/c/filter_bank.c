@@ -77,6 +77,8 @@ static int scheduling(double V, double alpha, double theta, double h, double rho
     rho[6] = qbar * c[2];
     rho[7] = qbar * c[5];
     rho[8] = V * sg;
+    rho[9] = ca;
+    rho[10] = dens;
     return 0;
 }
 

@@ -267,14 +267,41 @@ double aero_coefficients_qbar(const PlantData *d, const double *x, const double 
     return 0.5 * rho * V * V;
 }
 
+/* RigidBodyModel.gust_coefficients: at the velocity and rates relative to the gusting air; NaN when the
+ * gust cancels the airspeed */
+static double gust_coefficients_qbar(const PlantData *d, const double *x, const double u[7], const double *wind,
+                                     double C[6])
+{
+    double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5];
+    double ca = cos(alpha), cb = cos(beta), ua, va, wa, Va, rho, k, z[11];
+    ua = V * ca * cb - wind[0];
+    va = V * sin(beta) - wind[1];
+    wa = V * sin(alpha) * cb - wind[2];
+    Va = sqrt(ua * ua + va * va + wa * wa);
+    if (!(Va > 0.0)) return NAN;
+    rho = atm_density(x[9]);
+    k = 0.5 / Va;
+    z[0] = 1.0; z[1] = asin(va / Va); z[2] = (p - wind[3]) * d->b * k; z[3] = (q - wind[4]) * d->cbar * k;
+    z[4] = (r - wind[5]) * d->b * k;
+    z[5] = u[1]; z[6] = u[2]; z[7] = u[3]; z[8] = u[4]; z[9] = u[5]; z[10] = u[6];
+    aero_coefficients(d, atan2(wa, ua), z, C);
+    return 0.5 * rho * Va * Va;
+}
+
 /* ------------------------------------------------------------------ models/rigid_body.py */
-void rigid_body_rates(const PlantData *d, const double *x, const double u[7], double dx[12])
+int rigid_body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double dx[12])
 {
     double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5], phi = x[6], theta = x[7], psi = x[8];
     double T = u[0], C[6], qbar, m = d->mass, qS, sa, ca, sb, cb, sp, cp, st, ct, sps, cps, g = G0;
     double X, Y, Z, L, M, N, h1, h2, h3, m1, m2, m3, ub, vb, wb;
     const double *J = d->J, *I = d->Jinv;
-    qbar = aero_coefficients_qbar(d, x, u, C);
+    if (wind == NULL || !(wind[0] != 0.0 || wind[1] != 0.0 || wind[2] != 0.0 || wind[3] != 0.0 || wind[4] != 0.0
+                          || wind[5] != 0.0)) {
+        qbar = aero_coefficients_qbar(d, x, u, C);         /* no gust */
+    } else {
+        qbar = gust_coefficients_qbar(d, x, u, wind, C);
+        if (isnan(qbar)) return 1;
+    }
     qS = qbar * d->S;
     sa = sin(alpha); ca = cos(alpha);
     sb = sin(beta); cb = cos(beta);
@@ -306,6 +333,12 @@ void rigid_body_rates(const PlantData *d, const double *x, const double u[7], do
     dx[10] = ub * ct * cps + vb * (sp * st * cps - cp * sps) + wb * (cp * st * cps + sp * sps);
     dx[11] = ub * ct * sps + vb * (sp * st * sps + cp * cps) + wb * (cp * st * sps - sp * cps);
     dx[9] = ub * st - vb * sp * ct - wb * cp * ct;
+    if (wind != NULL) {
+        dx[10] += wind[6];
+        dx[11] += wind[7];
+        dx[9] -= wind[8];
+    }
+    return 0;
 }
 
 /* ------------------------------------------------------------------ models/actuators.py, faults.py, plant.py */
@@ -338,15 +371,15 @@ double plant_max_thrust(const PlantData *d, PropState *s, const double x[19])
     return T > 0.0 ? T : (T == T ? 0.0 : T);     /* max(0, T), NaN kept */
 }
 
-static void plant_f(const PlantData *d, const double x[19], double T_cmd, const double u_surf[6], const Faults *f,
-                    double T_max, double dx[19])
+static int plant_f(const PlantData *d, const double x[19], double T_cmd, const double u_surf[6], const Faults *f,
+                   double T_max, const double *wind, double dx[19])
 {
     double act[7], u[7];
     int i;
     act[0] = x[18];
     for (i = 0; i < 6; i++) act[1 + i] = x[12 + i];
     faults_apply(f, act, u);
-    rigid_body_rates(d, x, u, dx);
+    if (rigid_body_rates(d, x, u, wind, dx)) return 1;
     for (i = 0; i < 6; i++) {
         double rate = d->bandwidth[i] * (u_surf[i] - x[12 + i]);
         double rl = d->rate_limit[i];
@@ -355,6 +388,7 @@ static void plant_f(const PlantData *d, const double x[19], double T_cmd, const 
     dx[18] = engine_derivative(d, x[18], T_cmd, T_max);
     for (i = 0; i < PLANT_N_CHANNELS; i++)
         if (f->stuck[i]) dx[i == 0 ? 18 : 12 + i - 1] = 0.0;
+    return 0;
 }
 
 static const char *STATE_NAMES[19] = {"V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "h", "north", "east",
@@ -362,7 +396,7 @@ static const char *STATE_NAMES[19] = {"V", "alpha", "beta", "p", "q", "r", "phi"
     "delta_rudder", "thrust"};
 
 int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double cmd[7], const Faults *f,
-                   double dt, int substeps, char *err, size_t nerr)
+                   const double *wind, double dt, int substeps, char *err, size_t nerr)
 {
     double T_max, h, h2, h6, T_cmd, u_surf[6], k1[19], k2[19], k3[19], k4[19], y[19];
     int i, n;
@@ -386,13 +420,18 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
     T_cmd = cmd[0];
     for (i = 0; i < 6; i++) u_surf[i] = clip(cmd[1 + i], d->pos_limit[i]);
     for (n = 0; n < substeps; n++) {
-        plant_f(d, x, T_cmd, u_surf, f, T_max, k1);
+        int bad = plant_f(d, x, T_cmd, u_surf, f, T_max, wind, k1);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k1[i];
-        plant_f(d, y, T_cmd, u_surf, f, T_max, k2);
+        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k2);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k2[i];
-        plant_f(d, y, T_cmd, u_surf, f, T_max, k3);
+        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k3);
         for (i = 0; i < 19; i++) y[i] = x[i] + h * k3[i];
-        plant_f(d, y, T_cmd, u_surf, f, T_max, k4);
+        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k4);
+        if (bad) {
+            snprintf(err, nerr, "wind: the gust [%.17g, %.17g, %.17g] m/s cancels the airspeed", wind[0], wind[1],
+                     wind[2]);
+            return 1;
+        }
         for (i = 0; i < 19; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         for (i = 0; i < 6; i++) x[12 + i] = clip(x[12 + i], d->pos_limit[i]);
     }

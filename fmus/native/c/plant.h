@@ -17,6 +17,7 @@
 #define PLANT_N_CHANNELS 7
 #define PLANT_N_SURFACES 6
 #define PLANT_N_OUTPUTS 29
+#define PLANT_N_WIND 9
 #define AERO_ROWS 24      /* 4 powers x 6 coefficients */
 #define AERO_COLS 11      /* regressors */
 
@@ -55,13 +56,14 @@ double prop_max_thrust(const PropData *d, PropState *s, double V, double rho);  
 double prop_throttle_for_thrust_clip(const PropData *d, PropState *s, double T, double V, double rho);
 void aero_coefficients(const PlantData *d, double alpha, const double z[11], double C[6]);
 double aero_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6]);
-void rigid_body_rates(const PlantData *d, const double *x, const double u[7], double dx[12]);
+/* wind: NULL (no wind) or 9 numbers, models/rigid_body.py WIND_NAMES order; 1 when the gust cancels the airspeed */
+int rigid_body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double dx[12]);
 double engine_derivative(const PlantData *d, double thrust, double command, double max_thrust);
 double plant_max_thrust(const PlantData *d, PropState *s, const double x[19]);
 void faults_prepare(Faults *f);                        /* sets is_identity */
 /* 0: ok; otherwise err holds a message naming the state entry */
 int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double cmd[7], const Faults *f,
-                   double dt, int substeps, char *err, size_t nerr);
+                   const double *wind, double dt, int substeps, char *err, size_t nerr);
 void plant_output_values(const PlantData *d, PropState *s, const double x[19], const Faults *f, double out[29]);
 int spline_locate(int n_bp, const double *bp, double x, double *offset);
 

@@ -235,10 +235,30 @@ def gain_scheduled_lines(desc):
     return lines
 
 
+def envelope_lines(desc):
+    """Grid, gains (nV, nh, 12), level-trim tables (nV, nh, 3), constants and region of the envelope controller."""
+    from design.control.envelope_schedule import INPUTS
+    s = desc.slave.schedule
+    region = s.region["speed_m_s"] + s.region["altitude_m"]
+    return [_define("ENV_NV", len(s._sV)), _define("ENV_NH", len(s._sh)),
+            c_array("double", "ENV_SPEEDS", s._sV), c_array("double", "ENV_ALTITUDES", s._sh),
+            c_array("double", "ENV_K", s._Kflat), c_array("double", "ENV_TRIM", s._trim3),
+            _define("ENV_MASS", c_number(s.mass)), _define("ENV_G", c_number(s.g)),
+            _define("ENV_THROTTLE_FULL", c_number(s.throttle_full)),
+            _define("ENV_THROTTLE_IDLE", c_number(s.throttle_idle)),
+            _define("ENV_TAU_GAMMA", c_number(s.prefilter[0])), _define("ENV_TAU_SPEED", c_number(s.prefilter[1])),
+            c_array("double", "ENV_REGION", region),
+            _ints("VR_IN", [desc.vr(n) for n, _, _ in INPUTS]),
+            _define("VR_TRIM_THRUST", desc.vr("trim.thrust")), _define("VR_TRIM_ELEVATOR", desc.vr("trim.elevator")),
+            _define("VR_THRUST_CMD", desc.vr("thrust_cmd")), _define("VR_ELEVATOR_CMD", desc.vr("elevator_cmd")),
+            _define("VR_CLIPPED", desc.vr("schedule_clipped"))]
+
+
 GENERATORS = {
     "aircraft": ("aircraft.c", aircraft_lines),
     "fault_injector": ("fault_injector.c", fault_injector_lines),
     "hinf_controller": ("lti_controller.c", lti_lines),
     "fdi_filter_bank": ("filter_bank.c", filter_bank_lines),
     "gain_scheduled_controller": ("gain_scheduled.c", gain_scheduled_lines),
+    "envelope_controller": ("envelope.c", envelope_lines),
 }

@@ -254,6 +254,24 @@ def envelope_lines(desc):
             _define("VR_CLIPPED", desc.vr("schedule_clipped"))]
 
 
+def lateral_lines(desc):
+    """Grid, gains (nh, nv, 10), heading gains (nh, nv) and limits of the lateral controller."""
+    law = desc.slave.law
+    nh, nv = law.altitudes.size, law.speeds.size
+    inputs = ["V", "h", "beta", "p", "r", "phi", "theta", "psi", "heading_ref", "roll_ref"]
+    return [_define("LAT_NV", nv), _define("LAT_NH", nh),
+            c_array("double", "LAT_SPEEDS", law.speeds), c_array("double", "LAT_ALTITUDES", law.altitudes),
+            c_array("double", "LAT_K", np.asarray(law.K, float).reshape(nh, nv, 10)),
+            c_array("double", "LAT_KPSI", np.asarray(law.k_psi, float).reshape(nh, nv)),
+            _define("LAT_BANK_LIMIT", c_number(law.bank_limit)),
+            _define("LAT_INTEGRATOR_LIMIT", c_number(law.integrator_limit)),
+            _ints("VR_IN", [desc.vr(n) for n in inputs]),
+            _ints("VR_TRIM", [desc.vr(f"trim.{n}") for n in ("right_aileron", "left_aileron", "rudder")]),
+            _ints("VR_OUT", [desc.vr(n) for n in ("right_aileron_cmd", "left_aileron_cmd", "rudder_cmd")]),
+            _define("VR_HEADING_HOLD", desc.vr("heading_hold")), _define("VR_BANK_CMD", desc.vr("bank_cmd")),
+            _define("VR_CLIPPED", desc.vr("schedule_clipped"))]
+
+
 GENERATORS = {
     "aircraft": ("aircraft.c", aircraft_lines),
     "fault_injector": ("fault_injector.c", fault_injector_lines),
@@ -261,4 +279,5 @@ GENERATORS = {
     "fdi_filter_bank": ("filter_bank.c", filter_bank_lines),
     "gain_scheduled_controller": ("gain_scheduled.c", gain_scheduled_lines),
     "envelope_controller": ("envelope.c", envelope_lines),
+    "lateral_controller": ("lateral.c", lateral_lines),
 }

@@ -272,6 +272,42 @@ def lateral_lines(desc):
             _define("VR_CLIPPED", desc.vr("schedule_clipped"))]
 
 
+def full_bank_lines(desc):
+    """[N | -G | F] (T, n_w, n_w + 9), [M | -H | J], P, A_ref, the plant constants and value references of the
+    full-model FDI bank (inputs: STATES, h, the measured actuator outputs, the commands)."""
+    from design.fdi.full_scheduling import STATES
+    s = desc.slave
+    bank = s.bank
+    if list(s.input_names[:len(STATES) + 1]) != list(STATES) + ["h"] or len(s.input_names) != len(STATES) + 15:
+        raise FmuBuildError(f"fdi_full_bank: inputs {s.input_names}; the C expects {', '.join(STATES)}, h, seven "
+                            "measured actuator outputs and seven commands")
+    if bank.n_outputs != len(STATES) or bank.n_inputs != 1 or bank.n_r != len(s.faults) or bank.P is None:
+        raise FmuBuildError("fdi_full_bank: the C expects y = the eight states, one (fictitious) input, one residual "
+                            "per group and filters[].P")
+    plant = _plant_of(s)
+    check_plant_supported(plant, "fdi_full_bank")
+    lines = plant_data_lines(plant)
+    lines += [_define("FB_NW", bank.n_w), _define("FB_NR", bank.n_r), _define("FB_T", bank.n_parameters + 1),
+              _define("N_IN", len(s.input_names)),
+              c_array("double", "FB_NGF", bank._NGF), c_array("double", "FB_MHJ", bank._MHJ),
+              c_array("double", "FB_PMAT", bank.P), c_array("double", "FB_AREF", s.scheduling.A_ref),
+              _ints("VR_IN", [desc.vr(nm) for nm in s.input_names]),
+              _define("VR_SUBSTEPS", desc.vr("substeps")), _define("VR_USE_COMMANDS", desc.vr("use_commands")),
+              _ints("VR_THRESHOLD", [desc.vr(f"threshold.{f}") for f in s.faults]),
+              _ints("VR_RESIDUAL", [desc.vr(f"residual.{f}") for f in s.faults]),
+              _ints("VR_ALARM", [desc.vr(f"alarm.{f}") for f in s.faults])]
+    return lines
+
+
+def _plant_of(slave):
+    """The AircraftPlant whose rigid body the full bank's scheduling evaluates (its actuators: the nominal ones)."""
+    from models.plant import AircraftPlant
+    plant = AircraftPlant(slave.scheduling.rigid_body.data)
+    if plant.rigid_body.mass != slave.scheduling.rigid_body.mass:
+        raise FmuBuildError("fdi_full_bank: the scheduling's rigid body is not the aircraft data's")
+    return plant
+
+
 GENERATORS = {
     "aircraft": ("aircraft.c", aircraft_lines),
     "fault_injector": ("fault_injector.c", fault_injector_lines),
@@ -280,4 +316,5 @@ GENERATORS = {
     "gain_scheduled_controller": ("gain_scheduled.c", gain_scheduled_lines),
     "envelope_controller": ("envelope.c", envelope_lines),
     "lateral_controller": ("lateral.c", lateral_lines),
+    "fdi_full_bank": ("full_bank.c", full_bank_lines),
 }

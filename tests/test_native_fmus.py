@@ -12,6 +12,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tempfile
 import zipfile
 
@@ -21,7 +22,8 @@ import pytest
 from fmu_test_support import ARTIFACTS, REPO, SingleFmu, assert_step_fails_naming, built_fmus, built_native_fmus
 
 SCENARIOS = sorted(glob.glob(os.path.join(REPO, "harness", "scenarios", "*.toml")))
-FMU_NAMES = ("AircraftFmu", "FaultInjectorFmu", "HinfControllerFmu", "GainScheduledControllerFmu", "FdiFilterBankFmu")
+FMU_NAMES = ("AircraftFmu", "FaultInjectorFmu", "HinfControllerFmu", "GainScheduledControllerFmu", "FdiFilterBankFmu",
+             "EnvelopeControllerFmu", "LateralControllerFmu", "FdiFullBankFmu")
 REL_TOL = 1e-9
 
 
@@ -36,14 +38,6 @@ def _run(scenario, fmu_dir, out):
     return run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
 
 
-#: Scenarios whose FMUs the native backend does not build yet -> the component the harness must name when it
-#: refuses to run them from a native folder (or, for another aircraft, the build error's subject).
-NOT_NATIVE_YET = {"envelope_climb": "envelope_controller", "envelope_faults": "envelope_controller",
-                  "heading_change": "lateral_controller", "roll_step": "lateral_controller",
-                  "b747_both": "aircraft", "b747_elevator": "aircraft",
-                  "b747_nominal": "aircraft", "b747_thrust": "aircraft"}
-
-
 def _scenario_aircraft(scenario):
     from harness.scenario import load_scenario
     return load_scenario(scenario).aircraft
@@ -52,18 +46,11 @@ def _scenario_aircraft(scenario):
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[os.path.basename(s)[:-5] for s in SCENARIOS])
 def test_native_loop_equals_pythonfmu_loop(scenario):
     """Plant states within 1e-9 of their largest magnitude over the run, residuals within 1e-9 of the threshold,
-    the same detections, delays and false alarms. A scenario the native backend cannot run yet is refused
-    with one line naming the component."""
-    from fmus.components import FmuBuildError
-    from harness.scenario import ScenarioError
-    from models.plant import STATE_NAMES
-    name, aircraft = os.path.basename(scenario)[:-5], _scenario_aircraft(scenario)
-    if name in NOT_NATIVE_YET:
-        component = NOT_NATIVE_YET[name]
-        with tempfile.TemporaryDirectory() as tmp, pytest.raises((ScenarioError, FmuBuildError)) as err:
-            _run(scenario, built_native_fmus(2, aircraft), os.path.join(tmp, "c"))
-        assert str(err.value).startswith(component + ":") and "\n" not in str(err.value), str(err.value)
-        return
+    the same detections, delays and false alarms (FASER and 747 scenarios, each with its aircraft's FMUs)."""
+    from models.aircraft_data import load_aircraft
+    from models.plant import AircraftPlant
+    aircraft = _scenario_aircraft(scenario)
+    STATE_NAMES = AircraftPlant(load_aircraft(aircraft)).state_names
     with tempfile.TemporaryDirectory() as tmp:
         s_py = _run(scenario, built_fmus(aircraft), os.path.join(tmp, "py"))
         s_c = _run(scenario, built_native_fmus(2, aircraft), os.path.join(tmp, "c"))
@@ -85,6 +72,58 @@ def test_native_loop_equals_pythonfmu_loop(scenario):
         assert np.array_equal(c[:, col[name]], py[:, col[name]]), name
     for key in ("faults", "false_alarms", "thresholds"):
         assert s_c[key] == s_py[key], key
+
+
+def test_a_scenario_needing_an_fmu_the_native_folder_lacks_is_refused_naming_it(tmp_path):
+    """The environment FMU has no C yet: the build lists it as skipped, and harness run --fmus of the native
+    folder refuses a scenario with wind (exit 2, one line naming the component), building nothing into it."""
+    import json as _json
+    folder = built_native_fmus(2)
+    manifest = _json.load(open(os.path.join(folder, "build_manifest.json")))
+    assert manifest["backend"] == "native" and "environment" in manifest["skipped"]
+    scenario = tmp_path / "windy.toml"
+    scenario.write_text(open(os.path.join(REPO, "harness", "scenarios", "nominal.toml")).read()
+                        + '\n[wind]\nturbulence = "light"\n')
+    env = dict(os.environ, PYTHONPATH=REPO)
+    proc = subprocess.run([sys.executable, "-m", "harness", "run", str(scenario),
+                           "--fmus", folder, "-o", str(tmp_path / "out"), "-q"], capture_output=True, text=True,
+                          env=env, cwd=REPO)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "environment: the scenario needs EnvironmentFmu.fmu" in lines[0], proc.stderr
+    assert not os.path.exists(os.path.join(folder, "EnvironmentFmu.fmu"))
+
+
+def test_native_build_of_a_component_without_c_is_one_line_error(tmp_path):
+    from fmus.components import FmuBuildError
+    from fmus.build import build_fmus
+    with pytest.raises(FmuBuildError, match="^only: no sensors FMU for faser: the native backend has no C"):
+        build_fmus(str(tmp_path), ARTIFACTS, only=["sensors"], log=None, backend="native")
+
+
+@pytest.mark.parametrize("channel,kind", [("right_aileron", "stuck"), ("thrust", "loss_of_effectiveness")])
+def test_native_full_model_bank_loop_equals_pythonfmu_loop(channel, kind):
+    """The fault table's closed loop (H-infinity, lateral controller, full-model bank; heading and flight-path
+    square waves, 30 s, a fault 10-20 s): plant states within 1e-9 relative, every group residual within
+    1e-9 of its threshold, the same detection."""
+    from harness.fault_table import fault_scenario
+    from harness.scenario import parse_scenario
+    from models.plant import STATE_NAMES
+    sc = parse_scenario(fault_scenario(channel, kind, start=10.0, stop=20.0, stop_time=30.0))
+    with tempfile.TemporaryDirectory() as tmp:
+        s_py = _run(sc, built_fmus(), os.path.join(tmp, "py"))
+        s_c = _run(sc, built_native_fmus(2), os.path.join(tmp, "c"))
+        names_py, py = _timeseries(os.path.join(tmp, "py", "timeseries.csv"))
+        names_c, c = _timeseries(os.path.join(tmp, "c", "timeseries.csv"))
+    assert names_c == names_py and c.shape == py.shape
+    col = {n: i for i, n in enumerate(names_py)}
+    for name in STATE_NAMES:
+        assert np.abs(c[:, col[name]] - py[:, col[name]]).max() <= REL_TOL * np.abs(py[:, col[name]]).max(), name
+    residuals = [n for n in names_py if n.startswith("residual.")]
+    assert len(residuals) == 5
+    for name in residuals:
+        assert np.abs(c[:, col[name]] - py[:, col[name]]).max() <= REL_TOL * s_py["thresholds"][name], name
+    assert s_c["faults"] == s_py["faults"] and s_py["faults"][0]["detected"]
 
 
 @pytest.mark.parametrize("fmi_version", (2, 3))

@@ -75,90 +75,127 @@ def _define(name, value):
 
 # ---------------------------------------------------------------------- plant constants
 def plant_data_lines(plant, name="PLANT_DATA"):
-    """PlantData of an :class:`models.plant.AircraftPlant` (aero spline, mass, inertia, actuators, propulsion)."""
-    aero = plant.rigid_body.aero
-    bp = np.asarray(aero.spline.breakpoints, float)
-    rows = np.array(aero._rows, float)              # (intervals, 24, 11): the evaluation order of AeroModel
-    if rows.shape[1:] != (24, 11):
-        raise FmuBuildError(f"aero: spline rows of shape {rows.shape[1:]}, expected (24, 11)")
+    """PlantData of an :class:`models.plant.AircraftPlant`: the aerodynamic model (control-affine alpha tables or
+    derivative table), mass, inertia, thrust line, actuators, propulsion (propeller and motor or turbofans) and
+    the state names."""
     rb, act, prop = plant.rigid_body, plant.actuators, plant.propulsion
-    lines = [c_array("double", f"{name}_BP", bp), c_array("double", f"{name}_ROWS", rows.reshape(-1), per_line=6)]
-    for key, poly in (("CT", prop._ct), ("CP", prop._cp), ("DCT", prop._dct), ("DCP", prop._dcp), ("PM", prop._pm)):
-        lines.append(c_array("double", f"{name}_{key}", list(poly)))
-    J = np.asarray(rb._J, float).reshape(-1)
-    Jinv = np.asarray(rb._Jinv, float).reshape(-1)
+    aero = rb.aero
+    lines = []
+    fields = {}
 
     def vec(a):
         return "{" + ", ".join(c_number(v) for v in a) + "}"
-    prop_init = ", ".join([
-        c_number(prop.diameter), c_number(prop._D2), c_number(prop._D4), c_number(prop._D5),
-        f"{name}_CT, {len(prop._ct)}", f"{name}_CP, {len(prop._cp)}", f"{name}_DCT, {len(prop._dct)}",
-        f"{name}_DCP, {len(prop._dcp)}", f"{name}_PM, {len(prop._pm)}",
-        c_number(prop.j_max), c_number(prop._cp_low), c_number(prop._ct_jmax), c_number(prop.throttle_min),
-        c_number(prop.throttle_max), c_number(prop.throttle_cut_in), c_number(prop._p_full),
-        c_number(prop._p_cut_in)])
-    lines.append(
-        f"static const PlantData {name} = {{{len(bp)}, {name}_BP, {name}_ROWS, {c_number(rb.mass)}, {c_number(rb.S)}, "
-        f"{c_number(rb.b)}, {c_number(rb.cbar)}, {vec(J)}, {vec(Jinv)}, {vec(act.position_limit)}, "
-        f"{vec(act.rate_limit)}, {vec(act.bandwidth)}, {c_number(act._smallest_limit)}, "
-        f"{c_number(plant.engine._inv_tau)}, {{{prop_init}}}}};\n")
+    if getattr(aero, "kind", None) == "derivative-table":
+        from models.derivative_aero import ENTRIES
+        if len(ENTRIES) != 24:
+            raise FmuBuildError(f"aero: {len(ENTRIES)} derivative-table entries, the C (plant.h DT_ENTRIES) has 24")
+        counts = [len(m) for m in aero.mach]
+        starts = [int(v) for v in np.cumsum([0] + counts[:-1])]
+        integrals = [v for pair in aero._integrals for v in pair] or [0]
+        lines += [c_array("double", f"{name}_LEVELS", aero.levels), _ints(f"{name}_LEVEL_START", starts),
+                  _ints(f"{name}_LEVEL_COUNT", counts), c_array("double", f"{name}_MACH", np.concatenate(aero.mach)),
+                  c_array("double", f"{name}_DT_ROWS", np.concatenate(aero.values).reshape(-1), per_line=6),
+                  _ints(f"{name}_INTEGRALS", integrals)]
+        fields.update(aero_kind="AERO_DERIVATIVE_TABLE", n_bp="0", bp="NULL", rows="NULL",
+                      dt=f"{{{len(aero.levels)}, {name}_LEVELS, {name}_LEVEL_START, {name}_LEVEL_COUNT, {name}_MACH, "
+                         f"{name}_DT_ROWS, {len(aero._integrals)}, {name}_INTEGRALS, {c_number(aero.stabilizer_ratio)}}}")
+    elif hasattr(aero, "_rows") and hasattr(aero, "spline"):
+        bp = np.asarray(aero.spline.breakpoints, float)
+        rows = np.array(aero._rows, float)              # (intervals, 24, 11): the evaluation order of AeroModel
+        if rows.shape[1:] != (24, 11):
+            raise FmuBuildError(f"aero: spline rows of shape {rows.shape[1:]}, expected (24, 11)")
+        lines += [c_array("double", f"{name}_BP", bp), c_array("double", f"{name}_ROWS", rows.reshape(-1), per_line=6)]
+        fields.update(aero_kind="AERO_ALPHA_TABLES", n_bp=str(len(bp)), bp=f"{name}_BP", rows=f"{name}_ROWS")
+    else:
+        raise FmuBuildError(f"aero: {type(aero).__name__} is neither the control-affine alpha tables nor the derivative "
+                            "table that fmus/native/c/plant.c implements")
+    if hasattr(prop, "_cp"):                             # propeller and motor (models.propulsion.Propulsion)
+        for key, poly in (("CT", prop._ct), ("CP", prop._cp), ("DCT", prop._dct), ("DCP", prop._dcp),
+                          ("PM", prop._pm)):
+            lines.append(c_array("double", f"{name}_{key}", list(poly)))
+        fields["prop"] = "{" + ", ".join([
+            c_number(prop.diameter), c_number(prop._D2), c_number(prop._D4), c_number(prop._D5),
+            f"{name}_CT, {len(prop._ct)}", f"{name}_CP, {len(prop._cp)}", f"{name}_DCT, {len(prop._dct)}",
+            f"{name}_DCP, {len(prop._dcp)}", f"{name}_PM, {len(prop._pm)}",
+            c_number(prop.j_max), c_number(prop._cp_low), c_number(prop._ct_jmax), c_number(prop.throttle_min),
+            c_number(prop.throttle_max), c_number(prop.throttle_cut_in), c_number(prop._p_full),
+            c_number(prop._p_cut_in)]) + "}"
+        fields["prop_kind"] = "PROP_PROPELLER"
+    elif hasattr(prop, "lapse") and hasattr(prop, "static_thrust"):      # models.turbofan.Turbofan
+        from models.turbofan import RHO0
+        fields.update(prop_kind="PROP_TURBOFAN", tf_static_thrust=c_number(prop.static_thrust),
+                      tf_lapse=c_number(prop.lapse), tf_rho0=c_number(RHO0))
+    else:
+        raise FmuBuildError(f"propulsion: {type(prop).__name__} is neither the propeller nor the turbofan model that "
+                            "fmus/native/c/plant.c implements")
+    cxi, sxi, z_t = rb._thrust_line
+    names = ", ".join(f'"{n}"' for n in plant.state_names)
+    lines.append(f"static const char *const {name}_STATE_NAMES[19] = {{{names}}};\n")
+    fields.update(mass=c_number(rb.mass), S=c_number(rb.S), b=c_number(rb.b), cbar=c_number(rb.cbar),
+                  J=vec(np.asarray(rb._J, float).reshape(-1)), Jinv=vec(np.asarray(rb._Jinv, float).reshape(-1)),
+                  pos_limit=vec(act.position_limit), rate_limit=vec(act.rate_limit), bandwidth=vec(act.bandwidth),
+                  smallest_limit=c_number(act._smallest_limit), inv_tau=c_number(plant.engine._inv_tau),
+                  thrust_offset="1" if rb._thrust_offset else "0", cxi=c_number(cxi), sxi=c_number(sxi),
+                  z_t=c_number(z_t), state_names=f"{name}_STATE_NAMES")
+    if len(plant.state_names) != 19 or len(act.names) != 6:
+        raise FmuBuildError("aircraft: the C plant has 19 states and six surfaces")
+    body = ",\n    ".join(f".{k} = {v}" for k, v in fields.items())
+    lines.append(f"static const PlantData {name} = {{\n    {body}}};\n")
     return lines
 
 
 # ---------------------------------------------------------------------- components
-def check_plant_supported(plant, what):
-    """FmuBuildError unless the plant is of the kind plant.c implements: control-affine alpha-table
-    aerodynamics, propeller and motor, thrust along body x through the cg, FASER's six surfaces."""
-    from models.plant import SURFACES
-    name = getattr(plant.data, "name", "the aircraft")
-    problems = []
-    if not hasattr(plant.rigid_body.aero, "_rows") or hasattr(plant.rigid_body.aero, "state_coefficients"):
-        problems.append("aerodynamics other than the control-affine alpha tables")
-    if not hasattr(plant.propulsion, "_cp"):
-        problems.append("propulsion other than propeller and motor")
-    if getattr(plant.rigid_body, "_thrust_offset", False):
-        problems.append("an inclined or offset thrust line")
-    if tuple(plant.actuators.names) != SURFACES:
-        problems.append(f"surfaces {tuple(plant.actuators.names)}")
-    if problems:
-        raise FmuBuildError(f"{what}: {name} has {', '.join(problems)}; the native backend's C (fmus/native/c/"
-                            f"plant.c) implements FASER's kind of model only: use --backend pythonfmu")
-
-
 def aircraft_lines(desc):
-    from models.faults import CHANNELS
-    from models.plant import OUTPUT_NAMES, STATE_NAMES, COMMAND_NAMES
+    """Plant constants and value references of the aircraft FMU (names from its plant: FASER's or the 747's)."""
     from models.rigid_body import WIND_NAMES
     slave = desc.slave
     vr = desc.vr
-    check_plant_supported(slave.plant, "aircraft")
-    lines = plant_data_lines(slave.plant)
+    plant = slave.plant
+    extra = list(slave.extra_outputs)
+    if any(n != "Vdot_g" for n in extra):
+        raise FmuBuildError(f"aircraft: extra outputs {extra}; the C computes Vdot_g only")
+    lines = plant_data_lines(plant)
+    names = ", ".join(f'"{c}"' for c in slave.channels)
+    lines.append(f"static const char *const CHANNEL_NAMES[7] = {{{names}}};\n")
     lines.append(_define("VR_SUBSTEPS", vr("substeps")))
-    lines.append(_ints("VR_X0", [vr(f"x0.{n}") for n in STATE_NAMES]))
-    lines.append(_ints("VR_COMMAND", [vr(n) for n in COMMAND_NAMES]))
+    lines.append(_ints("VR_X0", [vr(f"x0.{n}") for n in plant.state_names]))
+    lines.append(_ints("VR_COMMAND", [vr(n) for n in plant.command_names]))
     for field in ("effectiveness", "stuck", "bias", "additive"):
-        lines.append(_ints(f"VR_FAULT_{field.upper()}", [vr(f"fault.{ch}.{field}") for ch in CHANNELS]))
-    lines.append(_ints("VR_OUTPUT", [vr(n) for n in OUTPUT_NAMES]))
+        lines.append(_ints(f"VR_FAULT_{field.upper()}", [vr(f"fault.{ch}.{field}") for ch in slave.channels]))
+    lines.append(_ints("VR_OUTPUT", [vr(n) for n in plant.output_names]))
     lines.append(_ints("VR_WIND", [vr(f"wind.{n}") for n in WIND_NAMES]))
+    lines.append(_define("VR_VDOT_G", vr("Vdot_g") if extra else -1))
     return lines
 
 
 def fault_injector_lines(desc):
-    from models.faults import CHANNELS
     slave = desc.slave
+    names = ", ".join(f'"{c}"' for c in slave.channels)
+    codes = ", ".join(f"{i + 1} {c}" for i, c in enumerate(slave.channels))
     n = len(slave.slots)
     lines = [_define("N_SLOTS", n),
              _ints("VR_SLOT", [[desc.vr(f"fault{k}.{f}") for f in ("channel", "kind", "start", "stop", "magnitude")]
                                for k in range(1, n + 1)]),
              _ints("VR_OUT", [[desc.vr(f"{ch}.{f}") for f in ("effectiveness", "stuck", "bias", "additive", "active")]
-                              for ch in CHANNELS])]
+                              for ch in slave.channels]),
+             f"static const char *const CHANNEL_NAMES[7] = {{{names}}};\n",
+             f'static const char *const CHANNEL_CODES = "{codes}";\n']
     return lines
+
+
+#: Communication step (s) whose zero-order-hold discretisation the LTI controller C takes from the slave's
+#: own (scipy.linalg.expm at build time) instead of computing it with its Pade expm: every scenario of the
+#: library steps at 0.01 s, and the two expm agree only to rounding, which a long closed loop amplifies
+#: (the 747's 275 s: 3e-9 of the thrust threshold with the C expm, see docs).
+BUILD_TIME_STEP = 0.01
 
 
 def lti_lines(desc):
     c = desc.slave.controller
     n, m, p = c.n_states, c.n_inputs, c.n_outputs
+    AB = c.state_map(BUILD_TIME_STEP) if n else np.zeros((1, m))
     return [_define("LTI_N", n), _define("LTI_M", m), _define("LTI_P", p),
+            _define("LTI_AB_STEP", c_number(BUILD_TIME_STEP)), c_array("double", "LTI_AB_BUILT", AB),
             c_array("double", "LTI_A", c.A if n else np.zeros((1, 1))),
             c_array("double", "LTI_B", c.B if n else np.zeros((1, m))),
             c_array("double", "LTI_CD", np.hstack([c.C, c.D])),
@@ -168,7 +205,6 @@ def lti_lines(desc):
 
 
 def filter_bank_lines(desc):
-    from models.plant import AircraftPlant
     s = desc.slave
     bank, sched = s.bank, s.scheduling
     if list(s.sched_names) != ["V", "alpha", "theta", "h"]:
@@ -180,14 +216,26 @@ def filter_bank_lines(desc):
     kinds = [0 if ch is None else (2 if ch[0] == "thrust" else 1) for ch in s.channels]
     surf = [ch[1] if ch is not None and ch[0] == "surface" else -1 for ch in s.channels]
     from design.fdi.model import PARAMETERS, SchedulingFunction
-    if type(sched) is not SchedulingFunction or list(bank.parameter_names) != list(PARAMETERS):
+    from design.fdi.stabilizer_lpv import PARAMETERS as STABILIZER_PARAMETERS, StabilizerScheduling
+    from models.derivative_aero import ENTRIES
+    # the scheduling the model file's evaluator names (design.fdi.model.scheduling_from_block), in C
+    if type(sched) is SchedulingFunction and list(bank.parameter_names) == list(PARAMETERS):
+        sched_lines = [_define("SCHED_KIND", 0), _define("SCHED_NBP", len(sched._spline.breakpoints)),
+                       c_array("double", "SCHED_BP", sched._spline.breakpoints),
+                       c_array("double", "SCHED_PIECES", np.array(sched._pieces, float)),    # (intervals, 6, 4)
+                       _define("SCHED_K", c_number(sched._k))]
+    elif type(sched) is StabilizerScheduling and list(bank.parameter_names) == list(STABILIZER_PARAMETERS) \
+            and sched.aero is s.plant.rigid_body.aero and ENTRIES[:11] == (
+                "CL0", "CLalpha", "CLq", "CLdeltae", "CD0", "CDk", "Cm0", "Cmalpha", "Cmq", "Cmalphadot", "Cmdeltae"):
+        sched_lines = [_define("SCHED_KIND", 1), _define("SCHED_XI", c_number(sched.xi)), _define("SCHED_NBP", 2),
+                       c_array("double", "SCHED_BP", [0.0, 1.0]), c_array("double", "SCHED_PIECES", np.zeros((1, 6, 4))),
+                       _define("SCHED_K", "0.0")]
+    else:
         raise FmuBuildError(f"fdi_filter_bank: scheduling by {type(sched).__name__} (the model file's evaluator) "
                             f"with parameters {list(bank.parameter_names)}; the C (fmus/native/c/filter_bank.c) "
-                            f"evaluates design.fdi.model's SchedulingFunction ({', '.join(PARAMETERS)})")
-    pieces = np.array(sched._pieces, float)               # (intervals, 6, 4)
-    plant = AircraftPlant(s.propulsion.data)
-    check_plant_supported(plant, "fdi_filter_bank")
-    lines = plant_data_lines(plant)
+                            "evaluates design.fdi.model's SchedulingFunction and design.fdi.stabilizer_lpv's "
+                            "StabilizerScheduling")
+    lines = plant_data_lines(s.plant) + sched_lines
     lines += [_define("FB_NW", nw), _define("FB_P", p), _define("FB_M", m), _define("FB_NR", bank.n_r),
               _define("FB_NPAR", bank.n_parameters), _define("FB_T", bank.n_parameters + 1),
               _define("FB_NX", len(s.x_index)), _define("N_IN", len(s.input_names)),
@@ -199,9 +247,6 @@ def filter_bank_lines(desc):
               _ints("S_INDEX", s.s_index), _define("V_INDEX", s.v_index), _define("H_INDEX", s.h_index),
               _ints("CHANNEL_KIND", kinds), _ints("CHANNEL_SURFACE", surf),
               _define("FICTITIOUS_VALUE", c_number(s.fictitious_value)),
-              _define("SCHED_NBP", len(sched._spline.breakpoints)),
-              c_array("double", "SCHED_BP", sched._spline.breakpoints),
-              c_array("double", "SCHED_PIECES", pieces), _define("SCHED_K", c_number(sched._k)),
               _define("VR_SUBSTEPS", desc.vr("substeps")), _define("VR_USE_COMMANDS", desc.vr("use_commands")),
               _ints("VR_THRESHOLD", [desc.vr(f"threshold.{f}") for f in s.faults]),
               _ints("VR_RESIDUAL", [desc.vr(f"residual.{f}") for f in s.faults]),
@@ -284,9 +329,7 @@ def full_bank_lines(desc):
     if bank.n_outputs != len(STATES) or bank.n_inputs != 1 or bank.n_r != len(s.faults) or bank.P is None:
         raise FmuBuildError("fdi_full_bank: the C expects y = the eight states, one (fictitious) input, one residual "
                             "per group and filters[].P")
-    plant = _plant_of(s)
-    check_plant_supported(plant, "fdi_full_bank")
-    lines = plant_data_lines(plant)
+    lines = plant_data_lines(_plant_of(s))
     lines += [_define("FB_NW", bank.n_w), _define("FB_NR", bank.n_r), _define("FB_T", bank.n_parameters + 1),
               _define("N_IN", len(s.input_names)),
               c_array("double", "FB_NGF", bank._NGF), c_array("double", "FB_MHJ", bank._MHJ),

@@ -9,9 +9,6 @@
 #include "plant.h"
 #include "model_data.h"
 
-static const char *CHANNEL_NAMES[7] = {"thrust", "elevator", "right_aileron", "left_aileron", "right_flap",
-                                       "left_flap", "rudder"};
-
 typedef struct {
     double x[PLANT_N_STATES];
     PropState prop;
@@ -93,8 +90,10 @@ void model_outputs(Instance *inst)
         plant_output_values(&PLANT_DATA, &a->prop, a->x, &healthy, out);
         for (i = 19; i < 25; i++) out[i] = NAN;
         out[26] = out[28] = NAN;
+        if (VR_VDOT_G >= 0) inst->v[VR_VDOT_G] = NAN;
     } else {
         plant_output_values(&PLANT_DATA, &a->prop, a->x, &f, out);
+        if (VR_VDOT_G >= 0) inst->v[VR_VDOT_G] = plant_airspeed_rate(&PLANT_DATA, a->x, &f) / 9.80665;
     }
     for (i = 0; i < PLANT_N_OUTPUTS; i++) inst->v[VR_OUTPUT[i]] = out[i];
 }

@@ -9,10 +9,7 @@
 
 #define N_CH 7
 static const char *KIND_CODES = "1 loss_of_effectiveness, 2 stuck, 3 bias, 4 additive";
-static const char *CHANNEL_CODES = "1 thrust, 2 elevator, 3 right_aileron, 4 left_aileron, 5 right_flap, "
-                                   "6 left_flap, 7 rudder";
-static const char *CHANNEL_NAMES[N_CH] = {"thrust", "elevator", "right_aileron", "left_aileron", "right_flap",
-                                          "left_flap", "rudder"};
+/* CHANNEL_NAMES, CHANNEL_CODES: the aircraft's channels (model_data.h) */
 static const char *KIND_NAMES[4] = {"loss_of_effectiveness", "stuck", "bias", "additive"};
 
 typedef struct { int channel, kind; double start, stop, magnitude; } Slot;

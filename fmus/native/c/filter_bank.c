@@ -57,6 +57,29 @@ static int scheduling(double V, double alpha, double theta, double h, double rho
         snprintf(err, nerr, "altitude: %.17g m is outside the ISA model range -1000 to 20000 m", h);
         return 1;
     }
+#if SCHED_KIND == 1
+    /* design/fdi/stabilizer_lpv.py StabilizerScheduling.values (the derivative-table aircraft) */
+    {
+        double en[DT_ENTRIES], CLw, CD, Cmw;
+        deriv_entries(&PLANT_DATA.dt, V / atm_speed_of_sound(h), h, en);
+        qbar = 0.5 * dens * V * V;
+        CLw = en[0] + en[1] * alpha;                 /* CL0, CLalpha */
+        CD = en[4] + en[5] * CLw * CLw;              /* CD0, CDk */
+        Cmw = en[6] + en[7] * alpha;                 /* Cm0, Cmalpha */
+        rho[0] = sin(alpha + SCHED_XI) / V;
+        rho[1] = qbar / V;
+        rho[2] = cos(theta - alpha) / V;
+        rho[3] = sin(theta - alpha);
+        rho[4] = CLw * qbar / V;
+        rho[5] = en[3] * qbar / V;                   /* CLdeltae */
+        rho[6] = CD * qbar;
+        rho[7] = en[10] * qbar;                      /* Cmdeltae */
+        rho[8] = Cmw * qbar;
+        (void)off; (void)c; (void)ca; (void)sa; (void)cxo; (void)czo; (void)cxd; (void)czd; (void)gamma; (void)g;
+        (void)k; (void)sg; (void)i; (void)e;
+        return 0;
+    }
+#else
     i = spline_locate(SCHED_NBP, SCHED_BP, alpha, &off);
     for (e = 0; e < 6; e++) {
         const double *p = SCHED_PIECES[i][e];
@@ -80,6 +103,7 @@ static int scheduling(double V, double alpha, double theta, double h, double rho
     rho[9] = ca;
     rho[10] = dens;
     return 0;
+#endif
 }
 
 /* rho, y and u of the current point into s->rho, s->z[FB_NW:] */
@@ -265,7 +289,7 @@ static int step_actuators(Instance *inst, Bank *s, double dt)
     for (j = 0; j < FB_M; j++) {
         double T_max, cmd, T, c1, c2, c3, c4;
         if (CHANNEL_KIND[j] != 2) continue;
-        T_max = prop_max_thrust(&PLANT_DATA.prop, &s->prop, input(inst, V_INDEX), atm_density(input(inst, H_INDEX)));
+        T_max = plant_full_thrust(&PLANT_DATA, &s->prop, input(inst, V_INDEX), atm_density(input(inst, H_INDEX)));
         if (!isfinite(T_max)) return 1;
         T_max = T_max > 0.0 ? T_max : 0.0;
         cmd = input(inst, CMD_INDEX[j]);

@@ -227,7 +227,7 @@ static int nominal_step(Instance *inst, FullBank *s, double V, double h, double 
         }
         s->nominal[1 + i] = sp;
     }
-    T_max = prop_max_thrust(&PLANT_DATA.prop, &s->prop, V, atm_density(h));
+    T_max = plant_full_thrust(&PLANT_DATA, &s->prop, V, atm_density(h));
     if (!isfinite(T_max)) return 1;
     T_max = T_max > 0.0 ? T_max : 0.0;
     cmd = in(inst, NY + 8);

@@ -1,6 +1,7 @@
 /* Native LTI controller FMU (fmus/pythonfmu/lti_slave.py, lti.py): x' = A x + B (u - trim.u),
  * y = C x + D (u - trim.u) + trim.y (the operating point as the trim.* parameters), the state advanced by the exact zero-order hold [Ad Bd] = expm([A B; 0 0] h)
- * (computed once per step size). The same variables, value references and start values. */
+ * (computed once per step size; for LTI_AB_STEP the one the build computed with scipy, as the slave does).
+ * The same variables, value references and start values. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -62,6 +63,11 @@ int model_do_step(Instance *inst, double t, double h)
     int i, j;
     (void)t;
     if (LTI_N == 0) return ST_OK;
+    if (h != s->h && h == LTI_AB_STEP) {       /* the discretisation the build computed (scipy, as the slave) */
+        for (i = 0; i < LTI_N; i++)
+            for (j = 0; j < NZ; j++) s->AB[i * NZ + j] = LTI_AB_BUILT[i][j];
+        s->h = h;
+    }
     if (h != s->h) {
         memset(s->M, 0, sizeof s->M);
         for (i = 0; i < LTI_N; i++) {

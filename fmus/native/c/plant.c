@@ -14,22 +14,39 @@
 #define LAPSE (-0.0065)
 #define H_TROPOPAUSE 11000.0
 
-double atm_density(double h)
+#define GAMMA_AIR 1.4
+
+/* _temperature_pressure; 1 outside the range */
+static int atm_tp(double h, double *T, double *p)
 {
-    double H, T, p;
+    double H;
     const double t_trop = T0_ISA + LAPSE * H_TROPOPAUSE;
     const double exponent = -G0 / (LAPSE * R_AIR);
-    if (!(-1000.0 - 1e-9 <= h && h <= 20000.0 + 1e-9)) return NAN;
+    if (!(-1000.0 - 1e-9 <= h && h <= 20000.0 + 1e-9)) return 1;
     H = EARTH_RADIUS * h / (EARTH_RADIUS + h);
     if (H <= H_TROPOPAUSE) {
-        T = T0_ISA + LAPSE * H;
-        p = P0_ISA * pow(T / T0_ISA, exponent);
+        *T = T0_ISA + LAPSE * H;
+        *p = P0_ISA * pow(*T / T0_ISA, exponent);
     } else {
         const double p_trop = P0_ISA * pow(t_trop / T0_ISA, exponent);
-        T = t_trop + 0.0 * H;
-        p = p_trop * exp(-G0 * (H - H_TROPOPAUSE) / (R_AIR * t_trop));
+        *T = t_trop + 0.0 * H;
+        *p = p_trop * exp(-G0 * (H - H_TROPOPAUSE) / (R_AIR * t_trop));
     }
+    return 0;
+}
+
+double atm_density(double h)
+{
+    double T, p;
+    if (atm_tp(h, &T, &p)) return NAN;
     return p / (R_AIR * T);
+}
+
+double atm_speed_of_sound(double h)
+{
+    double T, p;
+    if (atm_tp(h, &T, &p)) return NAN;
+    return pow(GAMMA_AIR * R_AIR * T, 0.5);
 }
 
 /* ------------------------------------------------------------------ models/propulsion.py */
@@ -267,6 +284,120 @@ double aero_coefficients_qbar(const PlantData *d, const double *x, const double 
     return 0.5 * rho * V * V;
 }
 
+/* ------------------------------------------------------------------ models/derivative_aero.py */
+/* DerivativeTableAero._at_level */
+static void deriv_at_level(const DerivTable *t, int lev, double mach, double out[DT_ENTRIES])
+{
+    const double *m = t->mach + t->level_start[lev];
+    const double *rows = t->rows + (size_t)t->level_start[lev] * DT_ENTRIES;
+    int n = t->level_count[lev], i, k;
+    if (n == 1 || mach <= m[0] || mach >= m[n - 1]) {
+        int end = (n == 1 || mach <= m[0]) ? 0 : n - 1;
+        const double *row = rows + (size_t)end * DT_ENTRIES;
+        for (k = 0; k < DT_ENTRIES; k++) out[k] = row[k] + 0.0 * mach;
+        for (k = 0; k < t->n_integrals; k++) {
+            int j = t->integrals[2 * k], jd = t->integrals[2 * k + 1];
+            out[j] = row[j] + row[jd] * (mach - m[end]);
+        }
+        return;
+    }
+    i = 0;
+    while (mach >= m[i + 1]) i++;
+    {
+        const double *r0 = rows + (size_t)i * DT_ENTRIES, *r1 = r0 + DT_ENTRIES;
+        double d = mach - m[i], w = d / (m[i + 1] - m[i]);
+        for (k = 0; k < DT_ENTRIES; k++) out[k] = (1.0 - w) * r0[k] + w * r1[k];
+        for (k = 0; k < t->n_integrals; k++) {
+            int j = t->integrals[2 * k], jd = t->integrals[2 * k + 1];
+            out[j] = r0[j] + d * (r0[jd] + 0.5 * w * (r1[jd] - r0[jd]));
+        }
+    }
+}
+
+/* DerivativeTableAero.entries */
+void deriv_entries(const DerivTable *t, double mach, double h, double out[DT_ENTRIES])
+{
+    const double *lv = t->levels;
+    int n = t->n_levels, lo = 0, hi = n, k, e;
+    double a[DT_ENTRIES], b[DT_ENTRIES], w;
+    if (h <= lv[0]) { deriv_at_level(t, 0, mach, out); return; }
+    if (h >= lv[n - 1]) { deriv_at_level(t, n - 1, mach, out); return; }
+    while (lo < hi) {                    /* searchsorted(side="right") */
+        int mid = (lo + hi) / 2;
+        if (h < lv[mid]) hi = mid;
+        else lo = mid + 1;
+    }
+    k = lo - 1;
+    w = (h - lv[k]) / (lv[k + 1] - lv[k]);
+    deriv_at_level(t, k, mach, a);
+    deriv_at_level(t, k + 1, mach, b);
+    for (e = 0; e < DT_ENTRIES; e++) out[e] = (1.0 - w) * a[e] + w * b[e];
+}
+
+enum { E_CL0, E_CLALPHA, E_CLQ, E_CLDE, E_CD0, E_CDK, E_CM0, E_CMALPHA, E_CMQ, E_CMALPHADOT, E_CMDE, E_CYBETA,
+       E_CYDR, E_CLBETA, E_CLP, E_CLR, E_CLDA, E_CLDR, E_CNBETA, E_CNP, E_CNR, E_CNDA, E_CNDR, E_CMM };
+
+/* DerivativeTableAero.state_coefficients: body-axis coefficients, returns qbar */
+static double deriv_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+{
+    double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5], h = x[9];
+    double rho = atm_density(h), mach = V / atm_speed_of_sound(h), c[DT_ENTRIES];
+    double ca, sa, k, qhat, ps, rs, de, ih, da, dr, ratio = d->dt.ratio, CLw, CL, CD, Cm, CY, Cls, Cns;
+    deriv_entries(&d->dt, mach, h, c);
+    ca = cos(alpha); sa = sin(alpha);
+    k = 0.5 / V;
+    qhat = q * d->cbar * k;
+    ps = (p * ca + r * sa) * d->b * k;
+    rs = (r * ca - p * sa) * d->b * k;
+    de = u[1]; ih = u[2];
+    da = 0.5 * (u[4] - u[3]);
+    dr = 0.5 * (u[5] + u[6]);
+    CLw = c[E_CL0] + c[E_CLALPHA] * alpha;
+    CL = CLw + c[E_CLQ] * qhat + c[E_CLDE] * (de + ratio * ih);
+    CD = c[E_CD0] + c[E_CDK] * CLw * CLw;
+    Cm = c[E_CM0] + c[E_CMALPHA] * alpha + (c[E_CMQ] + c[E_CMALPHADOT]) * qhat + c[E_CMDE] * (de + ratio * ih);
+    CY = c[E_CYBETA] * beta + c[E_CYDR] * dr;
+    Cls = c[E_CLBETA] * beta + c[E_CLP] * ps + c[E_CLR] * rs + c[E_CLDA] * da + c[E_CLDR] * dr;
+    Cns = c[E_CNBETA] * beta + c[E_CNP] * ps + c[E_CNR] * rs + c[E_CNDA] * da + c[E_CNDR] * dr;
+    C[0] = -CD * ca + CL * sa;
+    C[1] = CY;
+    C[2] = -CD * sa - CL * ca;
+    C[3] = Cls * ca - Cns * sa;
+    C[4] = Cm;
+    C[5] = Cls * sa + Cns * ca;
+    return 0.5 * rho * V * V;
+}
+
+/* the coefficients of the plant's aerodynamic model at x, u (no gust); returns qbar */
+static double coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+{
+    if (d->aero_kind == AERO_DERIVATIVE_TABLE) return deriv_coefficients_qbar(d, x, u, C);
+    return aero_coefficients_qbar(d, x, u, C);
+}
+
+/* ------------------------------------------------------------------ models/turbofan.py, propulsion_for */
+double plant_full_thrust(const PlantData *d, PropState *s, double V, double rho)
+{
+    if (d->prop_kind == PROP_TURBOFAN) {
+        if (!(isfinite(V) && V > 0.0) || !(isfinite(rho) && rho > 0.0)) return NAN;
+        return d->tf_static_thrust * pow(rho / d->tf_rho0, d->tf_lapse);
+    }
+    return prop_max_thrust(&d->prop, s, V, rho);
+}
+
+/* throttle_for_thrust(T, V, rho, clip=True) of the plant's propulsion; NaN where it raises */
+static double plant_throttle(const PlantData *d, PropState *s, double T, double V, double rho)
+{
+    if (d->prop_kind == PROP_TURBOFAN) {
+        double T_max = plant_full_thrust(d, s, V, rho);
+        T = 0.0 > T ? 0.0 : T;                 /* min(max(T, 0.0), T_max) */
+        T = T_max < T ? T_max : T;
+        if (!isfinite(T) || T > T_max || T < 0.0) return NAN;
+        return T / T_max;
+    }
+    return prop_throttle_for_thrust_clip(&d->prop, s, T, V, rho);
+}
+
 /* RigidBodyModel.gust_coefficients: at the velocity and rates relative to the gusting air; NaN when the
  * gust cancels the airspeed */
 static double gust_coefficients_qbar(const PlantData *d, const double *x, const double u[7], const double *wind,
@@ -297,8 +428,9 @@ int rigid_body_rates(const PlantData *d, const double *x, const double u[7], con
     const double *J = d->J, *I = d->Jinv;
     if (wind == NULL || !(wind[0] != 0.0 || wind[1] != 0.0 || wind[2] != 0.0 || wind[3] != 0.0 || wind[4] != 0.0
                           || wind[5] != 0.0)) {
-        qbar = aero_coefficients_qbar(d, x, u, C);         /* no gust */
+        qbar = coefficients_qbar(d, x, u, C);         /* no gust */
     } else {
+        if (d->aero_kind != AERO_ALPHA_TABLES) return 2;  /* the Python model has no gust path for it either */
         qbar = gust_coefficients_qbar(d, x, u, wind, C);
         if (isnan(qbar)) return 1;
     }
@@ -311,11 +443,16 @@ int rigid_body_rates(const PlantData *d, const double *x, const double u[7], con
     X = qS * C[0] + T;
     Y = qS * C[1];
     Z = qS * C[2];
+    M = qS * d->cbar * C[4];
+    if (d->thrust_offset) {      /* thrust inclined by xi (nose up) along a line z_T below the cg */
+        X = qS * C[0] + T * d->cxi;
+        Z = qS * C[2] - T * d->sxi;
+        M = M + T * d->z_t;
+    }
     dx[0] = (X * ca * cb + Y * sb + Z * sa * cb) / m + g * (ct * sp * sb - st * ca * cb + ct * cp * sa * cb);
     dx[1] = q - (ca * p + sa * r) * sb / cb + (Z * ca - X * sa) / (m * V * cb) + g * (ca * ct * cp + st * sa) / (V * cb);
     dx[2] = p * sa - r * ca + (Y * cb - X * ca * sb - Z * sa * sb) / (m * V) + g * (ct * sp * cb + sb * st * ca - ct * cp * sa * sb) / V;
     L = qS * d->b * C[3];
-    M = qS * d->cbar * C[4];
     N = qS * d->b * C[5];
     h1 = J[0] * p + J[1] * q + J[2] * r;
     h2 = J[3] * p + J[4] * q + J[5] * r;
@@ -365,9 +502,20 @@ static void faults_apply(const Faults *f, const double a[7], double out[7])
     for (i = 0; i < PLANT_N_CHANNELS; i++) out[i] = f->is_identity ? a[i] : f->eff[i] * a[i] + f->bias[i] + f->add[i];
 }
 
+double plant_airspeed_rate(const PlantData *d, const double x[19], const Faults *f)
+{
+    double act[7], u[7], dx[12];
+    int i;
+    act[0] = x[18];
+    for (i = 0; i < 6; i++) act[1 + i] = x[12 + i];
+    faults_apply(f, act, u);
+    rigid_body_rates(d, x, u, NULL, dx);
+    return dx[0];
+}
+
 double plant_max_thrust(const PlantData *d, PropState *s, const double x[19])
 {
-    double T = prop_max_thrust(&d->prop, s, x[0], atm_density(x[9]));
+    double T = plant_full_thrust(d, s, x[0], atm_density(x[9]));
     return T > 0.0 ? T : (T == T ? 0.0 : T);     /* max(0, T), NaN kept */
 }
 
@@ -379,7 +527,10 @@ static int plant_f(const PlantData *d, const double x[19], double T_cmd, const d
     act[0] = x[18];
     for (i = 0; i < 6; i++) act[1 + i] = x[12 + i];
     faults_apply(f, act, u);
-    if (rigid_body_rates(d, x, u, wind, dx)) return 1;
+    {
+        int bad = rigid_body_rates(d, x, u, wind, dx);
+        if (bad) return bad;
+    }
     for (i = 0; i < 6; i++) {
         double rate = d->bandwidth[i] * (u_surf[i] - x[12 + i]);
         double rl = d->rate_limit[i];
@@ -391,10 +542,6 @@ static int plant_f(const PlantData *d, const double x[19], double T_cmd, const d
     return 0;
 }
 
-static const char *STATE_NAMES[19] = {"V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "h", "north", "east",
-    "delta_elevator", "delta_right_aileron", "delta_left_aileron", "delta_right_flap", "delta_left_flap",
-    "delta_rudder", "thrust"};
-
 int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double cmd[7], const Faults *f,
                    const double *wind, double dt, int substeps, char *err, size_t nerr)
 {
@@ -402,7 +549,7 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
     int i, n;
     for (i = 0; i < 19; i++) {
         if (!isfinite(x[i])) {
-            snprintf(err, nerr, "state[%s]: %g is not finite", STATE_NAMES[i], x[i]);
+            snprintf(err, nerr, "state[%s]: %g is not finite", d->state_names[i], x[i]);
             return 1;
         }
     }
@@ -422,14 +569,19 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
     for (n = 0; n < substeps; n++) {
         int bad = plant_f(d, x, T_cmd, u_surf, f, T_max, wind, k1);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k1[i];
-        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k2);
+        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k2);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k2[i];
-        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k3);
+        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k3);
         for (i = 0; i < 19; i++) y[i] = x[i] + h * k3[i];
-        bad = bad || plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k4);
-        if (bad) {
+        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k4);
+        if (bad == 1) {
             snprintf(err, nerr, "wind: the gust [%.17g, %.17g, %.17g] m/s cancels the airspeed", wind[0], wind[1],
                      wind[2]);
+            return 1;
+        }
+        if (bad) {
+            snprintf(err, nerr, "wind: the gust inputs need the control-affine alpha-table aerodynamics; this "
+                     "aircraft's derivative-table model takes steady wind only");
             return 1;
         }
         for (i = 0; i < 19; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
@@ -437,7 +589,7 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
     }
     for (i = 0; i < 19; i++) {
         if (!isfinite(x[i])) {
-            snprintf(err, nerr, "state[%s]: became %g during the step", STATE_NAMES[i], x[i]);
+            snprintf(err, nerr, "state[%s]: became %g during the step", d->state_names[i], x[i]);
             return 1;
         }
     }
@@ -463,7 +615,7 @@ void plant_output_values(const PlantData *d, PropState *s, const double x[19], c
     for (i = 0; i < 6; i++) out[19 + i] = u[1 + i];
     out[25] = x[18];
     out[26] = u[0];
-    out[27] = prop_throttle_for_thrust_clip(&d->prop, s, x[18], V, atm_density(x[9]));
-    qbar = aero_coefficients_qbar(d, x, u, C);
+    out[27] = plant_throttle(d, s, x[18], V, atm_density(x[9]));
+    qbar = coefficients_qbar(d, x, u, C);
     out[28] = -qbar * d->S * C[2] / (d->mass * G0);
 }

@@ -37,12 +37,31 @@ typedef struct {          /* the warm starts and the cache of models.propulsion.
     int has_n_thrust; double n_thrust;
 } PropState;
 
+#define DT_ENTRIES 24       /* models/derivative_aero.py ENTRIES */
+
+typedef struct {          /* models/derivative_aero.py DerivativeTableAero */
+    int n_levels; const double *levels;
+    const int *level_start, *level_count;     /* conditions of each level in mach[] and rows[] */
+    const double *mach; const double *rows;   /* rows: conditions x DT_ENTRIES (filled) */
+    int n_integrals; const int *integrals;    /* (entry, derivative entry) pairs */
+    double ratio;                             /* stabilizer_effectiveness_ratio */
+} DerivTable;
+
+enum { AERO_ALPHA_TABLES = 0, AERO_DERIVATIVE_TABLE = 1 };
+enum { PROP_PROPELLER = 0, PROP_TURBOFAN = 1 };
+
 typedef struct {
-    int n_bp; const double *bp; const double *rows;   /* rows: (n_bp - 1) x 24 x 11 */
+    int aero_kind;                                    /* AERO_* */
+    int n_bp; const double *bp; const double *rows;   /* alpha tables, rows: (n_bp - 1) x 24 x 11 */
+    DerivTable dt;                                    /* derivative table */
     double mass, S, b, cbar;
     double J[9], Jinv[9];
     double pos_limit[6], rate_limit[6], bandwidth[6], smallest_limit, inv_tau;
-    PropData prop;
+    int prop_kind;                                    /* PROP_* */
+    PropData prop;                                    /* propeller and motor */
+    double tf_static_thrust, tf_lapse, tf_rho0;       /* turbofans (models/turbofan.py) */
+    int thrust_offset; double cxi, sxi, z_t;          /* thrust line: inclination, arm below the cg */
+    const char *const *state_names;                   /* the plant's 19 state names (messages) */
 } PlantData;
 
 typedef struct {
@@ -52,6 +71,9 @@ typedef struct {
 } Faults;
 
 double atm_density(double h);                         /* NaN outside -1000..20000 m */
+double atm_speed_of_sound(double h);                  /* NaN outside -1000..20000 m */
+void deriv_entries(const DerivTable *t, double mach, double h, double out[DT_ENTRIES]);
+double plant_full_thrust(const PlantData *d, PropState *s, double V, double rho);   /* NaN: bad flight condition */
 double prop_max_thrust(const PropData *d, PropState *s, double V, double rho);   /* NaN: bad flight condition */
 double prop_throttle_for_thrust_clip(const PropData *d, PropState *s, double T, double V, double rho);
 void aero_coefficients(const PlantData *d, double alpha, const double z[11], double C[6]);
@@ -60,6 +82,7 @@ double aero_coefficients_qbar(const PlantData *d, const double *x, const double 
 int rigid_body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double dx[12]);
 double engine_derivative(const PlantData *d, double thrust, double command, double max_thrust);
 double plant_max_thrust(const PlantData *d, PropState *s, const double x[19]);
+double plant_airspeed_rate(const PlantData *d, const double x[19], const Faults *f);   /* dV/dt, m/s^2 */
 void faults_prepare(Faults *f);                        /* sets is_identity */
 /* 0: ok; otherwise err holds a message naming the state entry */
 int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double cmd[7], const Faults *f,

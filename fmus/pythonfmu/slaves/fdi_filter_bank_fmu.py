@@ -106,6 +106,7 @@ class FdiFilterBankFmu(ProjectSlave):
         self.bank = FilterBank(bank)
         block = model["scheduling"]
         plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # the nominal actuators, engine
+        self.plant = plant          # (also what the native backend reads its constants from)
         self.scheduling = scheduling_from_block(block, aero=plant.rigid_body.aero)   # by its evaluator
         units = dict(zip(model["states"], model.get("state_units", [])))     # outputs that are states
         units.update(zip(model["outputs"], model.get("output_units", [])))

@@ -239,8 +239,11 @@ def aircraft_channels(aircraft):
     from models.aircraft_data import load_aircraft
     try:
         return ("thrust",) + tuple(load_aircraft(aircraft).surfaces)
-    except ValueError as err:
-        raise ScenarioError(f"aircraft: {str(err).split(': ', 1)[-1]}") from None
+    except ValueError as err:           # 'aircraft: unknown ...', 'aircraft file: ...' or '<field>: ...'
+        text = str(err)
+        if text.startswith("aircraft: "):
+            text = text[len("aircraft: "):]
+        raise ScenarioError(f"aircraft: {text}") from None
 
 
 def parse_scenario(raw, default_name="scenario"):
@@ -363,7 +366,7 @@ def parse_scenario(raw, default_name="scenario"):
     return Scenario(name=name, aircraft=aircraft, stop_time=stop_time, step_size=step_size, trim=trim,
                     commands=commands, faults=faults, controller=controller, substeps=substeps,
                     thresholds=checked, grace=grace, description=description, seed=seed, wind=wind,
-                    sensors=sensors)
+                    sensors=sensors, lateral_controller=lateral, fdi_bank=fdi_bank)
 
 
 def parse_sensors(table):

@@ -1,6 +1,6 @@
-"""Runs that fail keep their results: an FMU's fmi2Fatal (the open-loop aircraft diverging under an
-elevator bias), SIGINT, and an output folder holding an earlier run. Real FMUs, real fmpy, real
-subprocesses and signals."""
+"""Runs that fail keep their results: an FMU's fmi2Discard (the open-loop aircraft diverging under an
+elevator bias) or fmi2Fatal (a bad parameter), SIGINT, and an output folder holding an earlier run.
+Real FMUs, real fmpy, real subprocesses and signals."""
 import json
 import os
 import signal
@@ -14,7 +14,7 @@ import pytest
 from fmu_test_support import REPO, SingleFmu, built_fmus
 
 #: Open loop, elevator bias 0.1 rad from 1 s: the plant diverges and leaves the atmosphere model's
-#: range at about 13 s (the aircraft FMU's step raises: fmi2Fatal).
+#: range at about 13 s (the aircraft FMU's step cannot be computed: fmi2Discard with the reason logged).
 DIVERGING = """name = "diverging"
 aircraft = "faser"
 stop_time = 20.0
@@ -45,7 +45,7 @@ def _cli(*args):
                             stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO)
 
 
-def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(fmu_dir, tmp_path):
+def test_a_diverging_plant_fails_the_run_with_its_reason_and_keeps_the_results(fmu_dir, tmp_path):
     from harness.run import RunFailed, run_scenario
     from harness.scenario import load_scenario
     path = tmp_path / "diverging.toml"
@@ -55,11 +55,12 @@ def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(
     summary = json.load(open(tmp_path / "out" / "summary.json"))
     assert summary["status"] == "failed"
     # the slave's own reason in full, not pythonfmu's "[doStep] PyObject_CallMethod"
-    assert "AtmosphereRangeError: altitude:" in summary["failure"] and "outside the ISA model range" in summary["failure"]
-    assert "PyObject_CallMethod" not in summary["failure"] and "AtmosphereRangeError" in str(err.value)
-    assert summary["fmu_closing"] == {"faults": "terminated and freed", "aircraft": "no call after fmi2Fatal",
+    assert summary["failure"].startswith("aircraft: fmi2DoStep at t = 13.03 s failed: ")
+    assert "altitude:" in summary["failure"] and "outside the ISA model range" in summary["failure"]
+    assert "PyObject_CallMethod" not in summary["failure"] and "outside the ISA model range" in str(err.value)
+    # fmi2Discard leaves every instance in a state where fmi2Terminate is allowed (FMI 2.0, 4.2.4)
+    assert summary["fmu_closing"] == {"faults": "terminated and freed", "aircraft": "terminated and freed",
                                       "fdi": "terminated and freed"}
-    assert not any("after fmi2Fatal" in m for m in summary["messages"])
     from harness.report import read_timeseries
     columns, data = read_timeseries(str(tmp_path / "out" / "timeseries.csv"))
     assert 1000 < data.shape[0] < 2001 and data[-1, 0] == pytest.approx(summary["simulated_time_s"])
@@ -67,18 +68,55 @@ def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(
         assert os.path.getsize(tmp_path / "out" / name) > 0
 
 
+def _nominal_master(fmu_dir, tmp_path):
+    """The nominal closed loop's Master, its wiring and its extracted FMUs (as run_scenario builds them)."""
+    from fmpy import read_model_description
+    from harness.closed_loop import closed_loop_wiring
+    from harness.master import Master
+    from harness.run import extract_once, fdi_thresholds, locate_fmus, reference_function, trim_scenario
+    from harness.scenario import load_scenario
+    from harness.wiring import check_wiring
+    scenario = load_scenario(os.path.join(REPO, "harness", "scenarios", "nominal.toml"))
+    paths = locate_fmus(scenario, fmu_dir, build_missing=False)
+    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
+    instance = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller", "fdi": "fdi"}
+    mds = {instance[k]: read_model_description(p) for k, p in paths.items()}
+    fdi_params, _ = fdi_thresholds(mds["fdi"], scenario)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs, span=plant.data.b)
+    plan = check_wiring(wiring, mds)
+    unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
+    master = Master(wiring, plan, mds, scenario.step_size, 100, 0.0, reference_function(scenario, trim_outputs))
+    return master, wiring, unzip
+
+
+def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(fmu_dir, tmp_path):
+    """A filter bank given a NaN threshold fails fmi2ExitInitializationMode with fmi2Fatal: the master
+    sends it nothing more (the slave logs any call that reaches it after fmi2Fatal: none is logged)
+    and terminates and frees the three others."""
+    from harness.wiring import Port
+    master, wiring, unzip = _nominal_master(fmu_dir, tmp_path)
+    wiring.parameters[Port("fdi", "threshold.thrust")] = float("nan")
+    result = master.run(unzip)
+    assert result.status == "failed"
+    assert result.failure.startswith("fdi: fmi2ExitInitializationMode at t = 0 s failed: ")
+    assert "threshold.thrust: nan is not a finite number" in result.failure
+    assert result.closing == {"aircraft": "terminated and freed", "faults": "terminated and freed",
+                              "controller": "terminated and freed", "fdi": "no call after fmi2Fatal"}
+    assert not any("after fmi2Fatal" in m for _, _, m in result.messages)
+
+
 def test_the_after_fatal_detector_sees_a_forbidden_call(fmu_dir):
-    """The check above can fail: a host that calls fmi2Terminate after the fatal step is logged."""
+    """The check above can fail: a host that calls fmi2Terminate after the fatal set-up is logged."""
     from fmpy.fmi1 import FMICallException
     from fmus.components import spec_by_key
-    f = SingleFmu(os.path.join(fmu_dir, spec_by_key("aircraft").model_identifier + ".fmu"), name="doomed")
-    f.initialize()                              # at its default trim, commands held there
-    f.set(**{"fault.elevator.bias": 0.1})
+    f = SingleFmu(os.path.join(fmu_dir, spec_by_key("fdi_filter_bank").model_identifier + ".fmu"), name="doomed")
+    f.set(**{"threshold.thrust": float("nan")})
+    f.fmu.setupExperiment(startTime=0.0)
+    f.fmu.enterInitializationMode()
     with pytest.raises(FMICallException) as err:
-        for k in range(3000):
-            f.fmu.doStep(k * 0.01, 0.01)
+        f.fmu.exitInitializationMode()
     assert err.value.status == 4
-    assert any(s == 4 and "fmi2DoStep at t =" in m for s, m in f.messages)
+    assert any(s == 3 and "threshold.thrust: nan is not a finite number" in m for s, m in f.messages)
     f.fmu.terminate()                          # forbidden after fmi2Fatal: the slave notes it
     assert any("fmi2Terminate called after fmi2Fatal" in m for s, m in f.messages)
 
@@ -97,7 +135,7 @@ def test_twenty_cli_runs_of_the_diverging_scenario_exit_1_never_a_signal(fmu_dir
     assert codes == [1] * 20, codes
     for err_lines in lines:
         assert len(err_lines) == 1 and "aircraft: fmi2DoStep at t = 13.03 s failed" in err_lines[0], err_lines
-        assert "AtmosphereRangeError" in err_lines[0]
+        assert "outside the ISA model range" in err_lines[0]
     for batch in range(10):
         for j in range(2):
             summary = json.load(open(tmp_path / f"out{batch}_{j}" / "summary.json"))

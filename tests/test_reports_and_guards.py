@@ -214,6 +214,6 @@ def test_a_scenario_naming_another_aircraft_is_refused_naming_aircraft(fmu_dir, 
     proc = _cli("run", str(path), "-o", str(tmp_path / "out"), "--fmus", fmu_dir, "-q")
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("python -m harness run: aircraft: the scenario names 'b747'")
-    assert "built for 'faser'" in lines[0]
+    assert len(lines) == 1 and lines[0].startswith("python -m harness run: aircraft: the FMUs in ")
+    assert "are built for faser, the scenario flies b747" in lines[0]
     assert not (tmp_path / "out").exists()

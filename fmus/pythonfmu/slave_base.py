@@ -502,6 +502,7 @@ class ProjectSlave(Fmi2Slave):
     def fail_setup(self, message):
         """Log an error naming the parameter and raise (pythonfmu reports fmi2Fatal)."""
         self.log_error(message)
+        self.failed_fatally = True          # pythonfmu returns fmi2Fatal: no further call may come
         pin_before_fatal(self)
         raise SlaveConfigurationError(message)
 

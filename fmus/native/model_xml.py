@@ -62,7 +62,8 @@ def fmi3_description(desc, model_identifier, sources_digest):
     """FMI 3.0 description root and its instantiation token."""
     src = desc.xml
     attrib = {"fmiVersion": "3.0", "modelName": src.get("modelName"), "instantiationToken": "",
-              "generationTool": GENERATION_TOOL, "variableNamingConvention": "structured"}
+              "generationTool": GENERATION_TOOL,
+              "variableNamingConvention": src.get("variableNamingConvention", "structured")}
     for key in ("description", "author", "license", "version", "copyright"):
         if src.get(key) is not None:
             attrib[key] = src.get(key)

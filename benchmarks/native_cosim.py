@@ -32,8 +32,12 @@ TYPE_CODES = {"Real": 0, "Integer": 1, "Enumeration": 1, "Boolean": 2}
 
 def ensure_fmus(folder, backend):
     from fmus.build import build_fmus
-    from fmus.components import FMU_SPECS
-    names = [f"{s.model_identifier}.fmu" for s in FMU_SPECS]
+    from fmus.components import FMU_SPECS, specs_for_aircraft
+    specs, _ = specs_for_aircraft(list(FMU_SPECS), "faser")
+    if backend == "native":             # what the native backend builds (the rest is skipped)
+        from fmus.native.build import not_covered
+        specs = [s for s in specs if not not_covered(s)]
+    names = [f"{s.model_identifier}.fmu" for s in specs]
     if not all(os.path.isfile(os.path.join(folder, n)) for n in names):
         print(f"building the {backend} FMUs into {folder}")
         build_fmus(folder, backend=backend, log=None)
@@ -45,15 +49,13 @@ def write_c_plan(scenario, fmu_dir, path):
     Returns (instances in plan order, [(instance, variable, vr)] logged at the end)."""
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import extract_once, fdi_thresholds, locate_fmus, reference_function, trim_scenario
+    from harness.run import INSTANCE_OF, extract_once, fdi_thresholds, locate_fmus, reference_function, trim_scenario
     from harness.wiring import check_wiring
     plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, fmu_dir, build_missing=False)
-    instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "fdi": "fdi"}
-    mds = {instance_of[k]: read_model_description(p) for k, p in paths.items()}
+    mds = {INSTANCE_OF[k]: read_model_description(p) for k, p in paths.items()}
     fdi_params, _ = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs, span=plant.data.b)
     plan = check_wiring(wiring, mds)
     names = list(wiring.fmus)
     index = {n: i for i, n in enumerate(names)}

@@ -182,6 +182,12 @@ def _check_fmu_aircraft(scenario, fmu_dir):
                             f"{scenario.aircraft} -o DIR and pass --fmus DIR)")
 
 
+#: The wiring's instance of each FMU key of :func:`locate_fmus`.
+INSTANCE_OF = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller", "gain_scheduled": "controller",
+               "envelope": "controller", "lateral": "lateral", "fdi": "fdi", "fdi_full": "fdi",
+               "environment": "environment", "sensors": "sensors"}
+
+
 def _native_build(fmu_dir):
     """The build manifest of a folder of native FMUs (None for pythonfmu FMUs or no manifest);
     ScenarioError for native FMI 3.0 FMUs (the harness master drives FMI 2.0)."""
@@ -385,11 +391,8 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
     check_design_region(scenario, paths)
     plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
     mds = {}
-    instance_of = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
-                   "gain_scheduled": "controller", "envelope": "controller", "lateral": "lateral", "fdi": "fdi",
-                   "fdi_full": "fdi", "environment": "environment", "sensors": "sensors"}
     for k, path in paths.items():
-        mds[instance_of[k]] = read_model_description(path)
+        mds[INSTANCE_OF[k]] = read_model_description(path)
     fdi_params, thresholds = fdi_thresholds(mds["fdi"], scenario) if "fdi" in mds else ({}, {})
     if scenario.thresholds and "fdi" not in mds:
         raise ScenarioError("fdi.thresholds: no FDI filter bank FMU to apply them to")

@@ -41,14 +41,13 @@ def scenario_wiring(scenario, fmu_dir):
     sets it up (trim, FMUs, thresholds, operating point)."""
     from fmpy import read_model_description
     from harness.closed_loop import closed_loop_wiring
-    from harness.run import fdi_thresholds, locate_fmus, trim_scenario
+    from harness.run import INSTANCE_OF, fdi_thresholds, locate_fmus, trim_scenario
     from harness.wiring import check_wiring
-    _, _, initial, hold, trim_outputs = trim_scenario(scenario)
+    plant, _, initial, hold, trim_outputs = trim_scenario(scenario)
     paths = locate_fmus(scenario, fmu_dir, build_missing=False)
-    inst = {"hinf": "controller", "gain_scheduled": "controller"}
-    mds = {inst.get(k, k): read_model_description(p) for k, p in paths.items()}
+    mds = {INSTANCE_OF[k]: read_model_description(p) for k, p in paths.items()}
     fdi_params = fdi_thresholds(mds["fdi"], scenario)[0] if "fdi" in mds else {}
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs)
+    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs, span=plant.data.b)
     check_wiring(wiring, mds)
     return wiring, mds
 

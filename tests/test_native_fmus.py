@@ -348,15 +348,18 @@ def test_fmi3_fault_injector_simulated_by_fmpy_switches_on_the_communication_poi
     assert np.all(res["thrust.effectiveness"] == 1.0)
 
 
-@pytest.mark.parametrize("name", ["AircraftFmu", "FdiFilterBankFmu"])
-def test_native_c_clean_under_address_and_undefined_behaviour_sanitizers(name):
+@pytest.mark.parametrize("aircraft,name", [("faser", "AircraftFmu"), ("faser", "FdiFilterBankFmu"),
+                                           ("faser", "FdiFullBankFmu"), ("faser", "EnvelopeControllerFmu"),
+                                           ("faser", "LateralControllerFmu"), ("b747", "FdiFilterBankFmu")])
+def test_native_c_clean_under_address_and_undefined_behaviour_sanitizers(aircraft, name):
     """The FMU's own sources, compiled with -fsanitize=address,undefined (no recovery) and driven through its
     FMI 2.0 functions by tests/native/sanitizer_driver.c: a 60 s run at 100 Hz (inputs moving about their
     start values, a loss of effectiveness on the aircraft from 20 to 40 s), one NaN step (Discard) and 100
     instantiate / initialise / step / free cycles."""
     import xml.etree.ElementTree as ET
     driver = os.path.join(REPO, "tests", "native", "sanitizer_driver.c")
-    with zipfile.ZipFile(os.path.join(built_native_fmus(2), name + ".fmu")) as z, tempfile.TemporaryDirectory() as tmp:
+    with zipfile.ZipFile(os.path.join(built_native_fmus(2, aircraft), name + ".fmu")) as z, \
+            tempfile.TemporaryDirectory() as tmp:
         z.extractall(tmp)
         src = os.path.join(tmp, "sources")
         md = ET.parse(os.path.join(tmp, "modelDescription.xml")).getroot()

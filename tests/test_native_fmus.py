@@ -137,14 +137,18 @@ def test_native_fmus_pass_fmpy_validation(fmi_version):
         assert read_model_description(path).fmiVersion == f"{fmi_version}.0"
 
 
-@pytest.mark.parametrize("fmi_version", (2, 3))
-def test_native_variables_are_those_of_the_pythonfmu_fmus(fmi_version):
-    """Names, value references, types, units, causality, variability and start values of every variable."""
+@pytest.mark.parametrize("fmi_version,aircraft", [(2, "faser"), (3, "faser"), (2, "b747")])
+def test_native_variables_are_those_of_the_pythonfmu_fmus(fmi_version, aircraft):
+    """Names, value references, types, units, causality, variability and start values of every variable of
+    every FMU the native backend builds for the aircraft."""
     from fmpy import read_model_description
     types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"} if fmi_version == 3 else {}
-    for name in FMU_NAMES:
-        md_py = read_model_description(os.path.join(built_fmus(), name + ".fmu"))
-        md_c = read_model_description(os.path.join(built_native_fmus(fmi_version), name + ".fmu"))
+    folder = built_native_fmus(fmi_version, aircraft)
+    names = [e["model_identifier"] for e in json.load(open(os.path.join(folder, "build_manifest.json")))["fmus"].values()]
+    assert aircraft != "faser" or sorted(names) == sorted(FMU_NAMES)
+    for name in names:
+        md_py = read_model_description(os.path.join(built_fmus(aircraft), name + ".fmu"))
+        md_c = read_model_description(os.path.join(folder, name + ".fmu"))
         variables = md_c.modelVariables
         if fmi_version == 3:            # plus FMI 3's independent variable, after the others
             assert (variables[-1].name, variables[-1].causality) == ("time", "independent")

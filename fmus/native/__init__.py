@@ -9,10 +9,14 @@ FMU (``sources/``, and ``sources/buildDescription.xml`` for FMI 3.0).
 ``c/``              the C: ``runtime.{h,c}`` (variables by value reference,
                     logging, the input and parameter checks), ``fmi2_api.c``,
                     ``fmi3_api.c`` (the FMI interfaces over the runtime),
-                    ``plant.{h,c}`` (models/ in C), ``linalg.{h,c}`` and one
-                    file per component (``aircraft.c``, ``fault_injector.c``,
-                    ``lti_controller.c``, ``gain_scheduled.c``,
-                    ``filter_bank.c``)
+                    ``plant.{h,c}`` (models/ in C: both aerodynamic model
+                    kinds, propeller or turbofans, thrust line, wind),
+                    ``linalg.{h,c}`` and one file per component
+                    (``aircraft.c``, ``fault_injector.c``,
+                    ``lti_controller.c``, ``envelope.c``,
+                    ``gain_scheduled.c``, ``lateral.c``, ``filter_bank.c``,
+                    ``full_bank.c``; no environment or sensors yet: a
+                    build skips them, :func:`build.not_covered`)
 ``description.py``  the variables of each FMU, read from its pythonfmu
                     slave's description (one description: names, value
                     references, units, causality, start values and

@@ -71,9 +71,8 @@ DESIGN_STEPS = {
     "lateral_controller.json": DesignStep("lateral_controller.json", ("lateral", "--aircraft", "{aircraft}",
                                                                       "--quiet")),
     "fdi_full_model.json": DesignStep("fdi_full_model.json", ("fdi-full-model", "--aircraft", "{aircraft}")),
-    "fdi_full_filters.json": DesignStep("fdi_full_filters.json", ("fdi", "{artifacts}/fdi_full_model.json",
-                                                                  "--decay-rate", "1.0", "--quiet"),
-                                        needs=("fdi_full_model.json",)),
+    "fdi_full_bank.json": DesignStep("fdi_full_bank.json", ("fdi-full-bank", "{fdi_full_model}", "--decay-rate",
+                                                            "1.0", "--quiet"), needs=("fdi_full_model.json",)),
     "fdi_model.json": DesignStep("fdi_model.json", ("fdi-model", "--aircraft", "{aircraft}")),
     # decay rate 1/s: filter poles near -1 1/s (the default 0 gives poles near -5e-4 1/s: residuals that
     # take minutes to build up and to decay); the FDI FMU's default thresholds were measured for it
@@ -118,10 +117,11 @@ FMU_SPECS = (
             description="geometric LPV FDI filter bank with alarm thresholds"),
     FmuSpec("fdi_full_bank", "fdi_full_bank_fmu.py", "FdiFullBankFmu",
             fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py", "pythonfmu/nominal_actuators.py"),
-            design_modules=("fdi/filter_bank.py", "fdi/full_scheduling.py"),
-            artifacts=(("fdi_full_filters.json", "fdi_full_filters.json"),
+            design_modules=("fdi/scheduled_projection.py", "fdi/full_scheduling.py"),
+            artifacts=(("fdi_full_bank.json", "fdi_full_bank.json"),
                        ("fdi_full_model.json", "fdi_full_model.json")),
-            description="geometric FDI filter bank on the full model: all seven channels in isolable groups",
+            description="geometric FDI bank on the full model, decoupled at the measured flight condition: all seven "
+                        "channels in isolable groups",
             needs_surfaces=("right_aileron", "left_aileron", "right_flap", "left_flap", "rudder"),
             needs_propulsion="propeller"),
     FmuSpec("environment", "environment_fmu.py", "EnvironmentFmu",

@@ -14,6 +14,16 @@ motion together (no wings-level assumption). The filter holds rho over a
 communication step; A_ref x keeps the linear part inside the exact
 zero-order hold.
 
+:meth:`FullScheduling.rates_and_directions` gives what the scheduled
+projection bank (:mod:`design.fdi.scheduled_projection`) needs instead: f
+itself and the fault directions at the measured state, the columns of the
+input Jacobian df/du. The FASER equations are affine in u (the aerodynamic
+coefficients are K(alpha) z with the deflections entering z linearly, the
+thrust adds to the body-x force), so a difference of f over a finite
+change of one input is that column exactly (up to rounding), whatever the
+step; :data:`DIRECTION_STEPS` are the steps used (for a model that is not
+affine they would make a one-sided difference quotient).
+
 May import: ``models`` only (the full-model FDI FMU carries this module).
 """
 import math
@@ -25,6 +35,8 @@ STATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta")
 STATE_UNITS = ("m/s", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad", "rad")
 CHANNEL_INPUTS = ("thrust", "elevator", "right_aileron", "left_aileron", "right_flap", "left_flap", "rudder")
 KIND = "rigid-body-remainder"
+#: input changes of the difference quotients of :meth:`FullScheduling.rates_and_directions` (N, rad)
+DIRECTION_STEPS = (1.0, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01)
 
 
 class FullSchedulingError(ValueError):
@@ -83,3 +95,43 @@ class FullScheduling:
             row = self.A_ref[k]
             out.append(f[i] - sum(a * v for a, v in zip(row, y)))
         return out
+
+    def rates_and_directions(self, y, h, u):
+        """f(x, h, u) and the fault directions df/du at the measured state.
+
+        Parameters
+        ----------
+        y : sequence (8,), the measured state in :data:`STATES` order (m/s, rad, rad/s)
+        h : float, altitude (m)
+        u : sequence (7,), thrust (N) and the six surface deflections (rad), :data:`CHANNEL_INPUTS` order
+
+        Returns
+        -------
+        f : list of 8 floats, dx/dt of the :data:`STATES` (m/s^2, rad/s, rad/s^2)
+        directions : list of 7 lists of 8 floats, one per channel (:data:`CHANNEL_INPUTS` order): the column
+            df/du_c (per N for thrust, per rad for a surface)
+
+        Raises
+        ------
+        FullSchedulingError
+            V <= 0 or a non-finite signal.
+        """
+        if not (y[0] > 0.0 and all(math.isfinite(v) for v in y) and math.isfinite(h)
+                and all(math.isfinite(v) for v in u)):
+            raise FullSchedulingError(f"scheduling: needs finite signals and V > 0, got y={list(y)!r}, h={h!r}, "
+                                      f"u={list(u)!r}")
+        x = [0.0] * 12
+        for i, v in zip(self._rows, y):
+            x[i] = float(v)
+        x[self._h] = float(h)
+        u = [float(v) for v in u]
+        rows = self._rows
+        f_full = self.rigid_body.rates(x, u)
+        f = [f_full[i] for i in rows]
+        directions = []
+        for c, step in enumerate(DIRECTION_STEPS):
+            du = list(u)
+            du[c] += step
+            g = self.rigid_body.rates(x, du)
+            directions.append([(g[i] - f_full[i]) / step for i in rows])
+        return f, directions

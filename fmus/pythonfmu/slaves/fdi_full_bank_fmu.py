@@ -1,16 +1,18 @@
-"""FMU slave: the full-model geometric FDI bank of all seven actuator channels (``artifacts/fdi_full_filters.json``).
+"""FMU slave: the full-model FDI bank of all seven actuator channels (``artifacts/fdi_full_bank.json``).
 
-The bank (:class:`design.fdi.filter_bank.FilterBank`, designed by ``python -m
-design fdi`` on the model of ``python -m design fdi-full-model``) runs
+The bank (:class:`design.fdi.scheduled_projection.ScheduledProjectionBank`,
+file of ``python -m design fdi-full-bank`` on the model of ``python -m design
+fdi-full-model``) runs, per group g of channels that Proposition 4 can
+isolate (``thrust``, ``elevator``, ``right_aileron+left_aileron``,
+``right_flap+left_flap``, ``rudder`` for FASER)::
 
-    w' = N w - G y + F(rho) [1],    r = M w - H y,
-    y = [V, alpha, beta, p, q, r, phi, theta],   rho = f(y, h, u) - A_ref y
+    r_g' = -lambda r_g + lambda h_g(y, h)^T (y' - f(y, h, u)),   y = [V, alpha, beta, p, q, r, phi, theta]
 
-(:class:`design.fdi.full_scheduling.FullScheduling`: the rigid-body equations
-at the measured state and the nominal actuator outputs u). One residual per
-group of channels that Proposition 4 can isolate (``thrust``, ``elevator``,
-``right_aileron+left_aileron``, ``right_flap+left_flap``, ``rudder`` for FASER);
-a group residual is blind to every other group.
+with f the rigid-body equations at the measured state and the nominal
+actuator outputs u, and h_g the least-norm row blind to the other groups'
+fault directions (the columns of df/du) *at the measured state*: the group
+residual is blind to every other group at every flight condition, and
+equals the group's fault signal filtered by lambda / (s + lambda).
 
 Signals
 -------
@@ -25,30 +27,19 @@ parameters   ``threshold.<group>`` (alarm threshold on |residual|, rad or N), ``
 outputs      ``residual.<group>``, ``alarm.<group>`` (Boolean, |residual| > threshold)
 
 The variable names follow FMI's *flat* naming convention (a group name
-contains ``+``). Timing as the longitudinal bank's FMU
-(:mod:`fmus.pythonfmu.slaves.fdi_filter_bank_fmu`): outputs at a point from
-the state and the inputs of that point; ``do_step(t, h)`` is the exact
-zero-order hold of the filter with rho, y held at t (the linear part A_ref y
-is inside the hold; the remainder rho is held). The held values are those
-of the middle of the step, to second order: y and h extrapolated from the
-previous point (1.5 y_k - 0.5 y_k-1; y_k on the first step), and, with
-``use_commands``, the mean of the nominal actuator outputs at t and t + h
-(they step first, like the plant; the commands are held, and f is affine in
-u). With y and u simply held at t (first order) the fault-free residual
-peaks of heading steps with a flight-path square wave (60 s) were 0.074 N
-(thrust), 1.1e-3 rad (flap group), 1.2e-2 rad (aileron group) and 6.5e-4
-rad (rudder); with the mid-step values 1.2e-3 N, 6.8e-5, 4.1e-4 and
-6.4e-5 rad. w(0) = P x(0) and the nominal actuators at the measured
-outputs, from the inputs set during initialisation mode (the residuals start
-at zero; outputs read in initialisation mode already use that state).
+contains ``+``). Timing: the outputs at a point come from the filter state
+of the previous point and the step from it to this one, whose mean
+innovation uses the inputs of both points (direct feedthrough from every
+input; the residuals are zero at the first point); ``do_step(t, h)``
+commits the point and steps the nominal actuators over [t, t + h] with the
+commands held, like the plant. The nominal actuators start at the measured
+outputs set during initialisation mode.
 """
 from fmus.pythonfmu.shared_models import aircraft_plant
 from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
-import numpy as np
-
-from design.fdi.filter_bank import FilterBank
 from design.fdi.full_scheduling import STATES, FullScheduling
+from design.fdi.scheduled_projection import ScheduledProjectionBank
 from fmus.pythonfmu.nominal_actuators import NominalActuators
 from models.plant import SURFACES
 
@@ -66,18 +57,18 @@ UNITS = {"V": "m/s", "alpha": "rad", "beta": "rad", "p": "rad/s", "q": "rad/s", 
 class FdiFullBankFmu(ProjectSlave):
     """Full-model geometric FDI filter bank, seven channels in isolable groups (pythonfmu slave)."""
 
-    description = ("Geometric LPV FDI filter bank on the full rigid-body model (Szaszi et al.): one residual per "
-                   "group of actuator channels that Proposition 4 can isolate, blind to the other groups")
+    description = ("Geometric FDI bank on the full rigid-body model (Szaszi et al.), scheduled with the flight "
+                   "condition: one residual per group of actuator channels that Proposition 4 can isolate, blind "
+                   "to the other groups' fault directions at the measured state")
     naming_convention = "flat"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        bank = self.load_json_resource("artifacts", "fdi_full_filters.json")
+        bank = self.load_json_resource("artifacts", "fdi_full_bank.json")
         model = self.load_json_resource("artifacts", "fdi_full_model.json")
-        self.bank = FilterBank(bank)
-        block = model["scheduling"]
+        block = bank["scheduling"]
         plant = aircraft_plant(block["aircraft"], block.get("inertia_set"))   # shared data and aerodynamics
-        self.scheduling = FullScheduling(block, rigid_body=plant.rigid_body)
+        self.bank = ScheduledProjectionBank(bank, FullScheduling(block, rigid_body=plant.rigid_body))
         if list(bank.get("outputs", model["outputs"])) != list(STATES):
             raise ValueError(f"outputs: the full-model bank measures {', '.join(STATES)}")
         fault_units = {f["name"]: f.get("units", "1") for f in model["faults"]}
@@ -102,12 +93,7 @@ class FdiFullBankFmu(ProjectSlave):
         self._initializing = False
         self.faults = list(self.bank.faults)
         self.thresholds = [DEFAULT_THRESHOLD.get(f, THRESHOLD_FALLBACK) for f in self.faults]
-        n = self.bank.n_w
-        self._z = np.zeros(n + self.bank.n_outputs + self.bank.n_inputs)
-        self.w = self._z[:n]
-        self._coef = np.ones(self.bank.n_parameters + 1)
         self.point = VectorOutput(self._compute_point)
-        self._previous = None             # (step size, y, h) of the previous communication point
 
         self.add_integer("substeps", "parameter", "RK4 steps of the nominal actuator models per communication "
                          "step (the aircraft FMU's substeps)", getter=lambda: self.substeps,
@@ -132,16 +118,14 @@ class FdiFullBankFmu(ProjectSlave):
                           setter=self.item_setter(self.inputs, i, self.point.invalidate), start=self.inputs[i])
         params = ["substeps", "use_commands"] + [f"threshold.{f}" for f in self.faults]
         all_inputs = list(self.input_names)
+        n_r = len(self.faults)
         for k, f in enumerate(self.faults):
-            sl = self.bank.residual_slices[k]
-            if sl.stop - sl.start != 1:
-                raise ValueError(f"filters[{k}]: {sl.stop - sl.start} residuals; the FMU handles one per group")
             self.add_real(f"residual.{f}", "output", fault_units.get(f, "1"),
                           f"residual of the {f} filter (blind to the other groups)",
                           getter=self.point.getter(k), feedthrough=all_inputs, initial_dependencies=all_inputs)
         for k, f in enumerate(self.faults):
             self.add_boolean(f"alarm.{f}", "output", f"|residual.{f}| > threshold.{f}",
-                             getter=self.point.getter(self.bank.n_r + k), feedthrough=all_inputs,
+                             getter=self.point.getter(n_r + k), feedthrough=all_inputs,
                              initial_dependencies=all_inputs + params)
 
     def _set_substeps(self, v):
@@ -155,15 +139,11 @@ class FdiFullBankFmu(ProjectSlave):
         return self.nominal.values() if self.use_commands else list(self.inputs[self._meas])
 
     def _compute_point(self):
-        """[residual..., alarm...] at the current inputs and state; fills _z[n:] = [y; 1] and _coef[1:] = rho."""
+        """[residual..., alarm...] at the current inputs and state."""
         v = self.inputs
         if self._initializing:          # initialisation mode: the state follows the inputs set so far
             self._initial_state()
-        y = v[:self._n_y]
-        rho = self.scheduling.values(y, v[self._h_i], self._u())
-        self._z[self.bank.n_w:] = y + [1.0]
-        self._coef[1:] = rho
-        r = self.bank.residuals_z(self._z).tolist()
+        r = self.bank.residuals(v[:self._n_y], v[self._h_i], self._u()).tolist()
         return r + [abs(rk) > thr for rk, thr in zip(r, self.thresholds)]
 
     def exit_initialization_mode(self):
@@ -186,43 +166,23 @@ class FdiFullBankFmu(ProjectSlave):
         self.point.invalidate()
 
     def _initial_state(self):
-        """w = P x and the nominal actuators at the measured outputs, from the current inputs."""
-        self.w[:] = self.bank.initial_state(np.array(self.inputs[:self._n_y]))
+        """Residuals zero, no previous point, the nominal actuators at the measured outputs."""
+        self.bank.reset()
         meas = self.inputs[self._meas]
         self.nominal.reset(meas[0], meas[1:])
-        self._previous = None
 
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
         try:
-            self.point.values()
+            residuals = self.point.values()[:len(self.faults)]
         except ValueError as err:
-            self.log_error(f"scheduling at t = {current_time:.6g} s: {err}")
+            self.log_error(f"at t = {current_time:.6g} s: {err}")
             return False
         v = self.inputs
-        y, h = v[:self._n_y], v[self._h_i]
-        # the held signals of the step: y and h extrapolated to the middle of the step from the previous
-        # point, the nominal actuator outputs averaged over it (they are known: commands held)
-        if self._previous is not None and self._previous[0] == step_size:
-            y_mid = [1.5 * a - 0.5 * b for a, b in zip(y, self._previous[1])]
-            h_mid = 1.5 * h - 0.5 * self._previous[2]
-        else:
-            y_mid, h_mid = list(y), h
-        if self.use_commands:
-            u0 = self.nominal.values()
+        self.bank.advance(v[:self._n_y], v[self._h_i], self._u(), step_size, residuals)
+        if self.use_commands:           # the nominal actuators over [t, t + h], commands held (like the plant)
             cmd = v[self._cmd]
-            self.nominal.step(cmd[0], cmd[1:], v[0], h, step_size, self.substeps)
-            u_mid = [0.5 * (a + b) for a, b in zip(u0, self.nominal.values())]
-        else:
-            u_mid = self._u()
-        try:
-            self._coef[1:] = self.scheduling.values(y_mid, h_mid, u_mid)
-        except ValueError as err:
-            self.log_error(f"scheduling at t = {current_time:.6g} s: {err}")
-            return False
-        self._z[self.bank.n_w:self.bank.n_w + self._n_y] = y_mid
-        self.w[:] = self.bank.zoh_step_z(self._coef, self._z, step_size)
-        self._previous = (step_size, list(y), h)
+            self.nominal.step(cmd[0], cmd[1:], v[0], v[self._h_i], step_size, self.substeps)
         self.point.invalidate()
         return True

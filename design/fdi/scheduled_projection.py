@@ -1,0 +1,213 @@
+"""The scheduled projection bank: the full-model FDI residuals, decoupled at the current flight condition.
+
+What the full-model FDI FMU runs (bank file of :mod:`design.fdi.full_bank`,
+format ``scheduled-projection-bank``). Model, with C = I (every state
+measured, :mod:`design.fdi.full_scheduling`)::
+
+    x' = f(x, h, u_nom) + sum_j L_j(x, h) v_j,     y = x
+    x = [V, alpha, beta, p, q, r, phi, theta],  L_j = df/du_j (column j of the input Jacobian)
+
+v_j = delivered - nominal output of channel j (N or rad). f is affine in u,
+so the sum is exact, not a linearisation, and L_j does not depend on u.
+
+**The paper's geometric step, at one frozen condition.** For a group g of
+channels, Proposition 4 asks for the smallest (C, A)-unobservability
+subspace S*_g containing the other groups' directions and for S*_g not to
+contain the group's own. With C = I every subspace is a (C, A)-
+unobservability subspace (ker C = 0: any output injection is available), so
+S*_g = span{L_j : j not in g}, whatever A. A residual generator for g is
+the observer error read through a map H_g with ker H_g = S*_g, and its
+dynamics on the quotient X / S*_g can be placed anywhere by output
+injection. With one residual per group, H_g is one row h_g^T, taken as the
+least-norm (SI units) solution of::
+
+    h_g^T L_j = 0  for every j not in g,      h_g^T L_g1 = 1      (g1: the group's first channel)
+
+(unit gain to the group's fault signal; for FASER the members of a group
+share one direction up to sign, so the aileron residual measures
+v_right - v_left and the flap residual v_right + v_left). With the
+observer xi' = f(y, h, u_nom) + lambda (y - xi) the error e = y - xi obeys
+e' = -lambda e + sum_j L_j v_j and r_g = lambda h_g^T e is the paper's
+residual of that frozen condition: r_g' = -lambda r_g + lambda v_g.
+
+**The LPV extension.** The directions change with the flight condition
+(about 1 % over the table's manoeuvres for thrust and elevator), and the
+flap group's direction lies close to the span of the elevator's and the
+thrust's (sine 0.097): a projection computed at a reference condition
+leaks the 1 % change, amplified by 1 / 0.097, into the flap residual. Here
+h_g(x, h) is computed at every step from the directions at the measured
+state, and applied to the innovation *before* the filter::
+
+    r_g' = -lambda r_g + lambda h_g(x, h)^T (y' - f(y, h, u_nom))
+         = -lambda r_g + lambda v_g                       (exact: h_g^T L_j = 0 at every instant)
+
+For constant directions this is the observer residual above (h_g^T e
+with e from the observer obeys the same equation); when they vary, the
+observer form r_g = lambda h_g(t)^T e(t) would mix the directions of the
+past into the present projection, with the error
+lambda |int_0^inf e^(-lambda s) h_g(t)^T (L_j(t - s) - L_j(t)) v_j ds|
+<= |h_g| |dL_j/dt| |v_j| / lambda (a few per cent of a thrust or elevator
+fault for the flap residual in the fault table's manoeuvres); the
+innovation form has no such term. It needs no derivative of y: over a
+communication step [t_k-1, t_k] the mean innovation is
+(y_k - y_k-1) / dt - mean of f, and the filter is stepped exactly for
+that mean held over the step::
+
+    d_k = (y_k - y_k-1) / dt - f(y_m, h_m, u_m),      y_m = (y_k-1 + y_k) / 2 (h, u likewise)
+    r_k = a r_k-1 + (1 - a) H(y_m, h_m) d_k,          a = exp(-lambda dt)
+
+(midpoint rule, second order). What remains: the quadrature error of f
+over a step (dt^2 / 24 |f''|) and of the projection held at the step's
+middle while the directions move within the step (second order in dt for
+a smooth fault, first order in the one step where a fault jumps), both
+through |h_g|.
+
+Isolability is checked at every step: the sine of the angle between a
+group's own direction and the span of the others' (1 / (|h_g| |L_g1|)) is
+kept (:attr:`ScheduledProjectionBank.sines`), and a condition where it falls
+below :data:`SINE_FLOOR` is an error (Proposition 4 fails there).
+
+May import: numpy and :mod:`design.fdi.full_scheduling` (the FMU carries this module).
+"""
+import math
+
+import numpy as np
+
+FORMAT = "scheduled-projection-bank"
+#: smallest sine between a group's own direction and the span of the others' that the bank accepts
+SINE_FLOOR = 1e-3
+
+
+class ScheduledProjectionError(ValueError):
+    """A bank file or a condition the scheduled projection bank cannot use; the message names it."""
+
+
+def projection_rows(directions, groups):
+    """The least-norm rows h_g: h_g^T L_j = 0 for j outside group g, h_g^T L_g1 = 1.
+
+    Parameters
+    ----------
+    directions : ndarray (n, m), column j the direction of channel j (n = 8 states, m = 7 channels)
+    groups : sequence of sequences of channel indices (a partition or part of one); the first index of
+        a group normalises its row
+
+    Returns
+    -------
+    H : ndarray (len(groups), n), row g is h_g (per N or per rad of the group's fault signal)
+    sines : ndarray (len(groups),), sine of the angle between L_g1 and the span of the other groups'
+        directions (0: not isolable here; 1: orthogonal)
+    """
+    L = np.asarray(directions, dtype=float)
+    n = L.shape[0]
+    H = np.zeros((len(groups), n))
+    sines = np.zeros(len(groups))
+    for g, members in enumerate(groups):
+        others = [j for j in range(L.shape[1]) if j not in members]
+        own = L[:, members[0]]
+        if others:
+            Q, s, _ = np.linalg.svd(L[:, others], full_matrices=False)
+            Q = Q[:, s > s[0] * 1e-12] if s.size and s[0] > 0 else Q[:, :0]
+            p = own - Q @ (Q.T @ own)
+        else:
+            p = own
+        pp = float(p @ p)
+        norm_own = float(np.linalg.norm(own))
+        sines[g] = math.sqrt(pp) / norm_own if norm_own > 0 else 0.0
+        if pp > 0.0:
+            H[g] = p / pp        # h^T own = p^T own / |p|^2 = 1 (own - p lies in the others' span)
+    return H, sines
+
+
+def validate_bank(bank):
+    """Check a bank file dict; returns (group names, group channel-index lists, decay rate 1/s)."""
+    from design.fdi.full_scheduling import CHANNEL_INPUTS
+    if bank.get("format") != FORMAT:
+        raise ScheduledProjectionError(f"format: expected {FORMAT!r}, got {bank.get('format')!r}")
+    try:
+        groups = bank["groups"]
+        rate = float(bank["decay_rate_1_s"])
+    except KeyError as err:
+        raise ScheduledProjectionError(f"{err.args[0]}: missing") from None
+    if not (math.isfinite(rate) and rate > 0.0):
+        raise ScheduledProjectionError(f"decay_rate_1_s: must be positive, got {rate!r}")
+    names, members, seen = [], [], set()
+    for k, g in enumerate(groups):
+        chans = g.get("channels") or []
+        bad = [c for c in chans if c not in CHANNEL_INPUTS]
+        if not chans or bad:
+            raise ScheduledProjectionError(f"groups[{k}].channels: expected channels of {', '.join(CHANNEL_INPUTS)}, "
+                                           f"got {chans!r}")
+        if seen & set(chans):
+            raise ScheduledProjectionError(f"groups[{k}].channels: {sorted(seen & set(chans))} in two groups")
+        seen |= set(chans)
+        names.append(g.get("name", "+".join(chans)))
+        members.append([CHANNEL_INPUTS.index(c) for c in chans])
+    return names, members, rate
+
+
+class ScheduledProjectionBank:
+    """The residuals r_g of the module docstring, one communication point at a time.
+
+    Parameters
+    ----------
+    bank : dict, the bank file (format ``scheduled-projection-bank``)
+    scheduling : :class:`design.fdi.full_scheduling.FullScheduling`, f and the directions of the aircraft
+
+    Use: :meth:`reset` at the initial point, then per point :meth:`residuals` (the outputs at that point,
+    as often as the inputs change) and :meth:`advance` (when the step from that point is taken).
+    """
+
+    def __init__(self, bank, scheduling):
+        self.faults, self.groups, self.decay_rate = validate_bank(bank)
+        self.scheduling = scheduling
+        self.reset()
+
+    def reset(self):
+        """Residuals zero, no previous point (the first point's residuals are zero)."""
+        self.r = np.zeros(len(self.groups))
+        self.sines = np.ones(len(self.groups))
+        self._previous = None        # (y, h, u) of the previous point
+        self._step = None            # the step from it, s
+
+    def residuals(self, y, h, u):
+        """r at the point with measured state y (8,), altitude h (m) and nominal actuator outputs u (7,).
+
+        Returns
+        -------
+        ndarray (n_groups,), N or rad (the groups' fault signals, unit gain at DC)
+
+        Raises
+        ------
+        ScheduledProjectionError
+            A group's direction within :data:`SINE_FLOOR` of the span of the others' at the step's middle.
+        FullSchedulingError
+            A non-finite signal or V <= 0.
+        """
+        if self._previous is None:
+            return self.r.copy()
+        y0, h0, u0 = self._previous
+        dt = self._step
+        y = np.asarray(y, dtype=float)
+        ym = 0.5 * (y0 + y)
+        hm = 0.5 * (h0 + h)
+        um = 0.5 * (u0 + np.asarray(u, dtype=float))
+        f, directions = self.scheduling.rates_and_directions(ym, hm, um)
+        H, sines = projection_rows(np.array(directions).T, self.groups)
+        self.sines = sines
+        low = int(np.argmin(sines))
+        if sines[low] < SINE_FLOOR:
+            raise ScheduledProjectionError(
+                f"isolation: the {self.faults[low]} direction is within sine {sines[low]:.2g} of the other groups' "
+                f"span at V = {ym[0]:.4g} m/s, alpha = {ym[1]:.4g} rad (Proposition 4 fails there)")
+        d = (y - y0) / dt - np.asarray(f)
+        a = math.exp(-self.decay_rate * dt)
+        return a * self.r + (1.0 - a) * (H @ d)
+
+    def advance(self, y, h, u, step_size, residuals=None):
+        """Commit the point (its residuals become the state) and take the step of ``step_size`` s from it.
+
+        ``residuals``: the point's :meth:`residuals` if already computed (the same inputs), else computed here.
+        """
+        self.r = np.array(residuals, dtype=float) if residuals is not None else self.residuals(y, h, u)
+        self._previous = (np.array(y, dtype=float), float(h), np.array(u, dtype=float))
+        self._step = float(step_size)

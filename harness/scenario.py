@@ -30,8 +30,10 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop = 70.0                    # s, > start (optional: never)
     magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
     [fdi]                          # optional
-    bank = "longitudinal"          # optional: "longitudinal" (default, elevator and thrust) or "full"
-                                   # (all seven channels in the groups Proposition 4 can isolate)
+    bank = "longitudinal"          # optional: "longitudinal" (elevator and thrust; the default without
+                                   # heading or roll commands) or "full" (all seven channels in the groups
+                                   # Proposition 4 can isolate; the default, and the only choice, with a
+                                   # heading or roll command)
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's
     grace = 5.0                    # s after a fault stops during which its residual's alarm is not false
     seed = 0                       # optional, integer >= 0: the random streams of turbulence and sensors
@@ -350,7 +352,12 @@ def parse_scenario(raw, default_name="scenario"):
     for key in thresholds:
         checked[key] = _number(thresholds, key, "fdi.thresholds.", positive=True)
     grace = _number(fdi, "grace", "fdi.", default=DEFAULT_GRACE, minimum=0.0)
-    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="longitudinal")
+    # a heading or roll command: the full bank (the longitudinal bank's model is wings-level, so bank
+    # angles and turn rates set off its residuals: it would false-alarm on every heading change)
+    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="full" if lateral_commands else "longitudinal")
+    if lateral_commands and fdi_bank == "longitudinal":
+        raise ScenarioError(f"fdi.bank: \"longitudinal\" false-alarms on {lateral_commands[0]} changes (its model "
+                            "is wings-level); use \"full\" (the default with a heading or roll command)")
 
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:

@@ -1,7 +1,9 @@
 """The full-model FDI bank of the seven channels: Proposition 4 decides the groups (checked against
 the input Jacobian itself and against constructed directions), the scheduling reproduces the rigid
-body, and the FMU bank detects and isolates faults on the lateral channels without setting off the
-longitudinal residuals (and the other way round) in co-simulation."""
+body and its input Jacobian (complex step), the scheduled projections are blind to the other groups'
+directions at off-reference states, the bank reproduces the filtered fault signal on a simulated
+manoeuvring trajectory, and the FMU bank detects and isolates faults on every axis without setting off
+the residuals of the other axis in co-simulation."""
 import math
 import os
 
@@ -86,6 +88,165 @@ def test_scheduling_reproduces_the_rigid_body(reference):
         rho = sched.values(y, x[IDX["h"]], list(u))
         f = rb.derivatives(x, u)[[IDX[s] for s in STATES]]
         assert np.allclose(A @ y + np.array(rho), f, rtol=1e-12, atol=1e-12)
+
+
+def _off_reference_states(point, n=12, seed=3):
+    """(x (12,), u (7,)) around the reference trim: manoeuvre-sized offsets of every state and input."""
+    from design.fdi.full_scheduling import STATES
+    from models.rigid_body import IDX
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        x = np.array(point.x, float)
+        x[[IDX[s] for s in STATES]] += rng.uniform(-1, 1, 8) * [6, .1, .15, 1.5, .8, .8, .7, .3]
+        x[IDX["h"]] = rng.uniform(0.0, 3000.0)
+        u = np.array(point.u, float) + rng.uniform(-1, 1, 7) * ([15] + [.3] * 6)
+        out.append((x, u))
+    return out
+
+
+def test_directions_are_the_input_jacobian_by_complex_step(reference):
+    """rates_and_directions (real difference quotients) against design.flight.linearize.jacobians
+    (complex step through cmath) at off-reference states: f and every column df/du_c agree."""
+    from design.fdi.full_scheduling import STATES, FullScheduling
+    from design.flight.linearize import jacobians
+    from models.rigid_body import IDX
+    rb, point, A, _ = reference
+    sched = FullScheduling({"kind": "rigid-body-remainder", "aircraft": "faser", "A_ref": A.tolist()}, rb)
+    rows = [IDX[s] for s in STATES]
+    for x, u in _off_reference_states(point):
+        f, dirs = sched.rates_and_directions(x[rows].tolist(), x[IDX["h"]], u.tolist())
+        _, B = jacobians(rb, x, u)
+        assert np.allclose(f, rb.derivatives(x, u)[rows], rtol=1e-13, atol=1e-12)
+        L = np.array(dirs).T
+        assert np.allclose(L, B[rows], rtol=1e-7, atol=1e-9 * np.abs(B[rows]).max())
+
+
+def test_projection_rows_of_constructed_directions():
+    """Directions e1, e2, e1 + e3 (n = 3), groups {0}, {1}, {2}: the least-norm rows are known by hand:
+    h0 = e1 - e3 (h0.e1 = 1, h0.e2 = 0, h0.(e1 + e3) = 0), h1 = e2, h2 = e3; sines 1/sqrt(2), 1, 1/sqrt(2)."""
+    from design.fdi.scheduled_projection import projection_rows
+    L = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    H, sines = projection_rows(L, [[0], [1], [2]])
+    assert np.allclose(H, [[1, 0, -1], [0, 1, 0], [0, 0, 1]], atol=1e-14)
+    assert np.allclose(sines, [2 ** -0.5, 1.0, 2 ** -0.5])
+    H, _ = projection_rows(L, [[0, 2], [1]])        # a group of two: blind only to e2
+    assert np.allclose(H[0], [1, 0, 0]) and np.allclose(H[1], [0, 1, 0])
+
+
+def test_scheduled_projections_are_blind_to_the_other_groups_off_reference(reference):
+    """At off-reference states, with the directions by complex step (not the bank's code): h_g^T L_j = 0
+    for every channel j outside group g (to 1e-9 of |h_g| |L_j|), h_g^T L_g1 = 1, and h_g least-norm (in
+    the span of the constraint directions). The projections frozen at the reference trim, the bank of the
+    first round, are not blind there: the flap group row leaks the elevator direction."""
+    import json
+    from design.fdi.full_scheduling import CHANNEL_INPUTS, STATES
+    from design.fdi.scheduled_projection import projection_rows
+    from design.flight.linearize import jacobians
+    from models.rigid_body import IDX
+    rb, point, _, B_ref = reference
+    bank = json.load(open(os.path.join(ARTIFACTS, "fdi_full_bank.json")))
+    groups = [[CHANNEL_INPUTS.index(c) for c in g["channels"]] for g in bank["groups"]]
+    rows = [IDX[s] for s in STATES]
+    H_ref, _ = projection_rows(B_ref, groups)
+    flap = [g["name"] for g in bank["groups"]].index("right_flap+left_flap")
+    elevator = CHANNEL_INPUTS.index("elevator")
+    frozen_leak = []
+    for x, u in _off_reference_states(point):
+        L = jacobians(rb, x, u)[1][rows]
+        H, sines = projection_rows(L, groups)      # the FMU computes these from its own difference quotients
+        for g, members in enumerate(groups):
+            assert H[g] @ L[:, members[0]] == pytest.approx(1.0, rel=1e-9)
+            for j in range(L.shape[1]):
+                if j not in members:
+                    assert abs(H[g] @ L[:, j]) <= 1e-9 * np.linalg.norm(H[g]) * np.linalg.norm(L[:, j])
+            K = L[:, [j for j in range(L.shape[1]) if j not in members] + [members[0]]]
+            coef = np.linalg.lstsq(K, H[g], rcond=None)[0]
+            assert np.allclose(K @ coef, H[g], atol=1e-9 * np.linalg.norm(H[g]))
+        frozen_leak.append(abs(H_ref[flap] @ L[:, elevator]))
+    assert max(frozen_leak) > 0.05       # rad of flap residual per rad of elevator fault
+
+
+def _simulate_manoeuvre(rb, point, fault_channel, fault, t_end=15.0, dt=0.01, sub=10):
+    """Open-loop FASER from the trim with sinusoidal inputs on every axis (RK4, dt / sub) and a fault
+    signal v(t) added to one channel: samples (t, y (k, 8), h (k,), u_nominal (k, 7))."""
+    from design.fdi.full_scheduling import STATES
+    from models.rigid_body import IDX
+    rows = [IDX[s] for s in STATES]
+    amp = np.array([4.0, 0.02, 0.03, -0.03, 0.0, 0.0, 0.03])
+    omega = np.array([0.7, 1.3, 0.9, 0.9, 0.0, 0.0, 1.1])
+
+    def u_nom(t):
+        return np.array(point.u, float) + amp * np.sin(omega * t)
+
+    def u_true(t):
+        u = u_nom(t)
+        u[fault_channel] += fault(t)
+        return u
+    x = np.array(point.x, float)
+    ts, ys, hs, us = [], [], [], []
+    h = dt / sub
+    for k in range(int(round(t_end / dt)) + 1):
+        t = k * dt
+        ts.append(t), ys.append(x[rows].copy()), hs.append(x[IDX["h"]]), us.append(u_nom(t))
+        for i in range(sub):
+            s = t + i * h
+            k1 = rb.derivatives(x, u_true(s))
+            k2 = rb.derivatives(x + h / 2 * k1, u_true(s + h / 2))
+            k3 = rb.derivatives(x + h / 2 * k2, u_true(s + h / 2))
+            k4 = rb.derivatives(x + h * k3, u_true(s + h))
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return np.array(ts), np.array(ys), np.array(hs), np.array(us)
+
+
+def _bank_on_trajectory(rb, point, channel, size, dt=0.01):
+    import json
+    from design.fdi.full_scheduling import CHANNEL_INPUTS, FullScheduling
+    from design.fdi.scheduled_projection import ScheduledProjectionBank
+    bank_file = json.load(open(os.path.join(ARTIFACTS, "fdi_full_bank.json")))
+    bank = ScheduledProjectionBank(bank_file, FullScheduling(bank_file["scheduling"], rb))
+    t, y, h, u = _simulate_manoeuvre(rb, point, CHANNEL_INPUTS.index(channel), lambda s: size * (s >= 3.0), dt=dt,
+                                     sub=int(round(0.1 / dt)))
+    r = []
+    for k in range(len(t)):
+        r.append(bank.residuals(y[k], h[k], u[k]))
+        bank.advance(y[k], h[k], u[k], dt, r[-1])
+    return bank, t, y, np.array(r)
+
+
+@pytest.mark.parametrize("channel, group", [("elevator", "elevator"), ("thrust", "thrust"),
+                                            ("left_flap", "right_flap+left_flap"), ("rudder", "rudder")])
+def test_bank_gives_the_filtered_fault_signal_on_a_manoeuvring_trajectory(reference, channel, group):
+    """A simulated open-loop manoeuvre on every axis (speed, bank and sideslip changing) with a fault of
+    0.02 rad (2 N for thrust) from 3 s on one channel: the group residual follows the analytic response
+    v (1 - exp(-lambda (t - 3))) to 1 % of v, every other residual stays below 5 % of its FMU's default
+    threshold - the directions vary along the trajectory and the projections follow them."""
+    from fmus.pythonfmu.slaves.fdi_full_bank_fmu import DEFAULT_THRESHOLD
+    rb, point, _, _ = reference
+    size = 2.0 if channel == "thrust" else 0.02
+    bank, t, y, r = _bank_on_trajectory(rb, point, channel, size)
+    assert np.ptp(y[:, 0]) > 1.0 and np.ptp(y[:, 6]) > 0.1 and np.ptp(y[:, 2]) > 0.01   # it manoeuvres
+    g = bank.faults.index(group)
+    expected = size * (1 - np.exp(-bank.decay_rate * np.clip(t - 3.0, 0, None)))
+    after = t > 3.02             # the step enters in the step where it happens: compare from the next point on
+    assert np.max(np.abs(r[after, g] - expected[after])) < 0.01 * size
+    assert np.max(np.abs(r[t < 3.0, g])) < 0.01 * size
+    for j, name in enumerate(bank.faults):
+        if j != g:
+            assert np.max(np.abs(r[:, j])) < 0.05 * DEFAULT_THRESHOLD[name], name
+
+
+def test_what_leaks_is_the_second_order_discretisation(reference):
+    """The leak of an elevator fault into the thrust and flap residuals on that trajectory comes from the
+    midpoint rule over a step (module docstring of design.fdi.scheduled_projection): halving the step
+    divides it by about 4 (at least 3)."""
+    rb, point, _, _ = reference
+    leaks = []
+    for dt in (0.01, 0.005):
+        bank, t, _, r = _bank_on_trajectory(rb, point, "elevator", 0.02, dt=dt)
+        leaks.append(np.max(np.abs(r[:, [bank.faults.index("thrust"), bank.faults.index("right_flap+left_flap")]]),
+                            axis=0))
+    assert np.all(leaks[0] > 3.0 * leaks[1]), leaks
 
 
 def _run(raw, out, fmu_dir):

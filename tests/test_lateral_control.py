@@ -137,6 +137,7 @@ def test_heading_change_scenario_through_the_fmus(fmu_dir, tmp_path):
     30 s, sideslip stays below 1 deg (coordinated turns), the airspeed within 1 m/s of the trim."""
     summary, d = _run("heading_change", tmp_path, fmu_dir)
     assert summary["status"] == "completed" and summary["lateral_controller"]
+    assert summary["fdi_bank"] == "full" and summary["false_alarms"] == []     # the default with a heading command
     t, psi, ref = d["time"], d["psi"], d["heading_ref"]
     assert ref[np.searchsorted(t, 30.0)] == pytest.approx(math.radians(30.0))
     settled = ((t > 40.0) & (t < 60.0)) | (t > 90.0)
@@ -181,6 +182,7 @@ def test_without_the_lateral_controller_the_spiral_mode_diverges_at_15_m_s(fmu_d
     (lambda r: r.update(controller="gain_scheduled"), "lateral_controller: the gain-scheduled"),
     (lambda r: r.update(lateral_controller="yes"), "lateral_controller: must be true or false"),
     (lambda r: r.update(fdi={"bank": "lateral"}), "fdi.bank"),
+    (lambda r: r.update(fdi={"bank": "longitudinal"}), "fdi.bank: \"longitudinal\" false-alarms on heading"),
 ])
 def test_lateral_scenario_errors_name_the_key(edit, key):
     import tomllib

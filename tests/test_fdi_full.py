@@ -249,6 +249,40 @@ def test_what_leaks_is_the_second_order_discretisation(reference):
     assert np.all(leaks[0] > 3.0 * leaks[1]), leaks
 
 
+def test_projecting_before_the_filter_removes_the_memory_error(reference):
+    """The same elevator-fault trajectory (0.02 rad, a violent open-loop manoeuvre: the speed changes by
+    about 20 m/s), three ways to read the flap-group residual: the projection frozen at the reference
+    trim applied to the observer error (the first round's bank: about 20 x the threshold), the current
+    projection applied to the observer error e (e' = -lambda e + innovation: the past directions stay in
+    e, about 0.7 x), and the bank's form, the current projection applied to the innovation before the
+    filter (below 5 %)."""
+    import math as m
+    from design.fdi.full_scheduling import CHANNEL_INPUTS, FullScheduling
+    from design.fdi.scheduled_projection import projection_rows
+    import json
+    rb, point, _, B_ref = reference
+    bank_file = json.load(open(os.path.join(ARTIFACTS, "fdi_full_bank.json")))
+    groups = [[CHANNEL_INPUTS.index(c) for c in g["channels"]] for g in bank_file["groups"]]
+    flap = [g["name"] for g in bank_file["groups"]].index("right_flap+left_flap")
+    sched = FullScheduling(bank_file["scheduling"], rb)
+    H_ref, _ = projection_rows(B_ref, groups)
+    dt = 0.01
+    t, y, h, u = _simulate_manoeuvre(rb, point, CHANNEL_INPUTS.index("elevator"), lambda s: 0.02 * (s >= 3.0))
+    a = m.exp(-bank_file["decay_rate_1_s"] * dt)
+    e, r_bank = np.zeros(8), 0.0
+    peak = {"frozen": 0.0, "observer": 0.0, "bank": 0.0}
+    for k in range(1, len(t)):
+        f, dirs = sched.rates_and_directions(0.5 * (y[k] + y[k - 1]), 0.5 * (h[k] + h[k - 1]), 0.5 * (u[k] + u[k - 1]))
+        H, _ = projection_rows(np.array(dirs).T, groups)
+        d = (y[k] - y[k - 1]) / dt - np.array(f)
+        e = a * e + (1 - a) * d
+        r_bank = a * r_bank + (1 - a) * (H[flap] @ d)
+        for key, v in (("frozen", H_ref[flap] @ e), ("observer", H[flap] @ e), ("bank", r_bank)):
+            peak[key] = max(peak[key], abs(v) / 2e-3)
+    assert peak["frozen"] > 5.0 and 0.2 < peak["observer"] < 2.0 and peak["bank"] < 0.05, peak
+    assert peak["observer"] > 10 * peak["bank"]
+
+
 def _run(raw, out, fmu_dir):
     from harness.report import read_timeseries
     from harness.run import run_scenario
@@ -283,16 +317,34 @@ def test_fault_free_manoeuvres_raise_no_alarm_and_stay_off_the_other_axis(baseli
 
 
 @pytest.mark.parametrize("channel, kind", [("rudder", "bias"), ("right_aileron", "bias"), ("left_aileron", "additive"),
-                                           ("right_flap", "bias"), ("thrust", "bias")])
+                                           ("right_flap", "bias"), ("thrust", "bias"), ("elevator", "stuck"),
+                                           ("thrust", "loss_of_effectiveness"), ("rudder", "stuck")])
 def test_full_bank_detects_and_isolates_without_cross_talk(tmp_path, fmu_dir, baseline, channel, kind):
     """A fault on one channel during heading changes and a flight-path square wave: its (group)
-    residual alarms, no other does, no false alarm, and what the fault adds to the residuals of the
-    other axis stays below 10 % of their thresholds."""
+    residual alarms, no other does, no false alarm, and the residuals of the other axis stay below
+    10 % of their thresholds (in total, the manoeuvres' part included). Before the projections were
+    scheduled, a stuck elevator set off the flap-group residual (19 x its threshold), a thrust loss
+    of effectiveness too, and a stuck rudder took the thrust residual to 54 % of its threshold."""
     summary, row, _ = _fault_run(tmp_path, fmu_dir, channel, kind, baseline)
     assert row["detected"] and row["isolated"], row
-    assert row["delay_s"] < 0.5
+    assert row["delay_s"] < (0.5 if kind in ("bias", "additive") else 6.0)
     assert summary["false_alarms"] == []
-    assert row["fault_cross_axis_max_ratio"] < 0.1, row
+    assert row["cross_axis_max_ratio"] < 0.1, row
+    assert row["other_max_ratio"] < 0.5, row
+
+
+def test_heading_changes_keep_the_longitudinal_residuals_below_10_percent(tmp_path, fmu_dir):
+    """Heading square wave +-15 deg alone (bank angles, turn rates, sideslip): the thrust, elevator and
+    flap-group residuals stay below 10 % of their thresholds."""
+    from harness.fault_table import axis_of, base_scenario
+    summary, (columns, data) = _run(base_scenario("heading", gamma=False, stop_time=35.0), tmp_path, fmu_dir)
+    assert summary["false_alarms"] == []
+    thr = summary["thresholds"]
+    longitudinal = [c for c in columns if c.startswith("residual.") and axis_of(c) == "longitudinal"]
+    assert len(longitudinal) == 3
+    assert abs(data[:, columns.index("phi")]).max() > math.radians(10.0)      # it banks
+    for c in longitudinal:
+        assert np.max(np.abs(data[:, columns.index(c)])) < 0.1 * thr[c], c
 
 
 def test_group_residual_sign_tells_the_side_it_cannot_isolate(tmp_path, fmu_dir, baseline):

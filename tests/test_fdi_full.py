@@ -369,3 +369,48 @@ def test_fault_table_subset(tmp_path, fmu_dir):
     files = write_table(rows, thr, str(tmp_path))
     assert all(os.path.getsize(f) > 0 for f in files)
     assert "| rudder | additive |" in format_markdown(rows, thr)
+
+
+def test_bank_refuses_a_grouping_proposition_4_rejects(reference):
+    """Right and left aileron as separate groups (the same direction up to sign): the bank's first step
+    fails with one line naming the group and Proposition 4."""
+    import json
+    from design.fdi.full_scheduling import FullScheduling, STATES
+    from design.fdi.scheduled_projection import ScheduledProjectionBank, ScheduledProjectionError
+    from models.rigid_body import IDX
+    rb, point, _, _ = reference
+    bank_file = json.load(open(os.path.join(ARTIFACTS, "fdi_full_bank.json")))
+    bank_file["groups"] = [{"name": c, "channels": [c]} for c in ("thrust", "elevator", "right_aileron",
+                                                                  "left_aileron", "rudder")]
+    bank = ScheduledProjectionBank(bank_file, FullScheduling(bank_file["scheduling"], rb))
+    y = [point.x[IDX[s]] for s in STATES]
+    bank.advance(y, 100.0, point.u, 0.01)
+    with pytest.raises(ScheduledProjectionError, match=r"isolation: the right_aileron direction .*Proposition 4"):
+        bank.residuals(y, 100.0, point.u)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--decay-rate", "-1"], "decay-rate: must be a positive number"),
+    (["--decay-rate", "nan"], "--decay-rate"),
+])
+def test_fdi_full_bank_command_errors(tmp_path, args, message):
+    import subprocess
+    import sys
+    from fmu_test_support import REPO
+    model = os.path.join(ARTIFACTS, "fdi_full_model.json")
+    proc = subprocess.run([sys.executable, "-m", "design", "fdi-full-bank", model, *args, "-o",
+                           str(tmp_path / "b.json")], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=REPO))
+    assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) <= 2
+
+
+def test_fdi_full_bank_command_refuses_another_model_file(tmp_path):
+    import subprocess
+    import sys
+    from fmu_test_support import REPO
+    proc = subprocess.run([sys.executable, "-m", "design", "fdi-full-bank", os.path.join(ARTIFACTS, "fdi_model.json"),
+                           "-o", str(tmp_path / "b.json")], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=REPO))
+    assert proc.returncode == 2 and "not an fdi-full-model file" in proc.stderr and "Traceback" not in proc.stderr, \
+        proc.stderr

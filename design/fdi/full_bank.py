@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from design.fdi.full_scheduling import CHANNEL_INPUTS, STATES, FullScheduling
+from design.fdi.full_scheduling import CHANNEL_INPUTS, KIND, STATES, FullScheduling
 from design.fdi.scheduled_projection import FORMAT, SINE_FLOOR, projection_rows, validate_bank
 
 
@@ -96,6 +96,9 @@ def build_full_bank(model_dict, decay_rate, rigid_body=None):
         faults = model_dict["faults"]
     except KeyError as err:
         raise FullBankError(f"model: {err.args[0]}: missing (not an fdi-full-model file)") from None
+    if not isinstance(block, dict) or block.get("kind") != KIND:
+        got = block.get("kind") if isinstance(block, dict) else block
+        raise FullBankError(f"model: scheduling.kind: expected {KIND!r}, got {got!r} (not an fdi-full-model file)")
     scheduling = FullScheduling(block, rigid_body=rigid_body)
     bank = {"format": FORMAT, "version": 1,
             "description": ("scheduled projection bank (design.fdi.scheduled_projection): per group g, "

@@ -15,12 +15,13 @@ actuator outputs), so manoeuvres in one axis do not leak into the
 residuals of the other.
 
 Fault directions: column c of the full input Jacobian B_full (8 x 7) at the
-reference trim is the direction of channel c (a fault signal v_c =
-delivered - nominal, rad or N, enters as B_full[:, c] v_c). They are held
-constant (frozen at the reference): a direction that varied with rho would
-span more than one dimension and the seven would no longer fit in the
-six-dimensional space of forces and moments. Only the fault's effect
-carries this approximation; it scales with the fault.
+reference trim is the direction of channel c in this file (a fault signal
+v_c = delivered - nominal, rad or N, enters as B_full[:, c] v_c): the
+affine-LPV file holds constant directions, and this file serves the
+grouping (Proposition 4 below) and the envelope check. The bank the FMU
+runs (:mod:`design.fdi.scheduled_projection`, file of
+:mod:`design.fdi.full_bank`) does not hold them constant: it recomputes
+them at the measured state at every step.
 
 Proposition 4 (:func:`design.fdi.geometric.isolation_analysis`) on the
 model with one fault per channel decides which channels a bank can
@@ -216,8 +217,9 @@ def build_full_fdi_model(rigid_body, speed=DEFAULT_REFERENCE["speed"], altitude=
         "format": FORMAT, "version": 1,
         "description": ("FASER full rigid-body FDI model: x = [V alpha beta p q r phi theta], y = x, "
                         "x' = A_ref x + rho (rho = f(x, h, u_nominal) - A_ref x, one parameter per state row on "
-                        "the fictitious input), fault directions = input Jacobian columns at the reference trim; "
-                        "groups from Proposition 4"),
+                        "the fictitious input), fault directions = input Jacobian columns at the reference trim "
+                        "(the bank, fdi-full-bank, recomputes them at the measured state); groups from "
+                        "Proposition 4"),
         "state_units": list(STATE_UNITS), "output_units": list(STATE_UNITS), "input_units": ["1"],
         "fictitious_input": {"name": "fictitious", "value": 1.0},
         "reference_rho": [min(max(r, p["min"]), p["max"]) for r, p in zip(rho_ref, params)],

@@ -31,10 +31,12 @@ e' = -lambda e + sum_j L_j v_j and r_g = lambda h_g^T e is the paper's
 residual of that frozen condition: r_g' = -lambda r_g + lambda v_g.
 
 **The LPV extension.** The directions change with the flight condition
-(about 1 % over the table's manoeuvres for thrust and elevator), and the
-flap group's direction lies close to the span of the elevator's and the
-thrust's (sine 0.097): a projection computed at a reference condition
-leaks the 1 % change, amplified by 1 / 0.097, into the flap residual. Here
+(in the fault table's fault-free manoeuvre the elevator's by up to 2.8 %
+of its reference value, the thrust's 0.08 %), and the flap group's
+direction lies close to the span of the elevator's and the thrust's (sine
+0.097 at the reference trim): a projection computed at a reference
+condition leaks that change, amplified by 1 / 0.097, into the flap
+residual. Here
 h_g(x, h) is computed at every step from the directions at the measured
 state, and applied to the innovation *before* the filter::
 
@@ -46,9 +48,11 @@ with e from the observer obeys the same equation); when they vary, the
 observer form r_g = lambda h_g(t)^T e(t) would mix the directions of the
 past into the present projection, with the error
 lambda |int_0^inf e^(-lambda s) h_g(t)^T (L_j(t - s) - L_j(t)) v_j ds|
-<= |h_g| |dL_j/dt| |v_j| / lambda (a few per cent of a thrust or elevator
-fault for the flap residual in the fault table's manoeuvres); the
-innovation form has no such term. It needs no derivative of y: over a
+<= |h_g| |dL_j/dt| |v_j| / lambda; the innovation form has no such term.
+On a simulated open-loop manoeuvre with an elevator fault of 0.02 rad
+(tests/test_fdi_full.py) the flap residual's peak was 0.72 x its
+threshold (2e-3 rad) in the observer form, 0.018 x in the innovation
+form, 20 x with the row frozen at the reference. It needs no derivative of y: over a
 communication step [t_k-1, t_k] the mean innovation is
 (y_k - y_k-1) / dt - mean of f, and the filter is stepped exactly for
 that mean held over the step::

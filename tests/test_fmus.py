@@ -342,3 +342,21 @@ def test_fatal_setup_then_free_does_not_corrupt_the_host(fmu_dir):
                          capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip().splitlines()[-1] == "6"
+
+
+def test_an_artifact_of_an_older_version_fails_the_build_naming_the_file(fmu_dir, tmp_path):
+    """An artifact the current design code cannot read (here: another scheduling parameter order, as an
+    older version wrote) fails the FMU build with one line naming the artifact files and the remedy."""
+    import json
+    from fmus.build import build_fmus
+    from fmus.components import FmuBuildError
+    for name in ("fdi_model.json", "fdi_filters.json"):
+        data = json.load(open(os.path.join(ARTIFACTS, name)))
+        if name == "fdi_model.json":
+            data["scheduling"]["parameters_order"] = list(reversed(data["scheduling"]["parameters_order"]))
+        (tmp_path / name).write_text(json.dumps(data))
+    with pytest.raises(FmuBuildError) as err:
+        build_fmus(str(tmp_path / "fmus"), str(tmp_path), only=["fdi_filter_bank"], log=None)
+    text = str(err.value)
+    assert "\n" not in text and text.startswith("fdi_filter_bank: pythonfmu build failed: FDIModelError: ")
+    assert str(tmp_path / "fdi_model.json") in text and "made again when deleted" in text

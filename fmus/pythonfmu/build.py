@@ -163,7 +163,10 @@ def build_fmu(spec, out_dir, artifact_paths, aircraft="faser", substeps=1):
         try:
             raw = FmuBuilder.build_FMU(script, dest=raw_dir, project_files=project_files)
         except Exception as err:     # pythonfmu instantiates the slave: report what it said
-            raise FmuBuildError(f"{spec.key}: pythonfmu build failed: {type(err).__name__}: {err}") from None
+            read = [artifact_paths[a] for _, a in spec.artifacts if a in artifact_paths]
+            hint = (f" (it read {', '.join(read)}; an artifact an older version wrote is made again when "
+                    "deleted)") if read else ""
+            raise FmuBuildError(f"{spec.key}: pythonfmu build failed: {type(err).__name__}: {err}{hint}") from None
         finally:                     # the builder leaves the script's folder on sys.path
             while entry_dir in sys.path:
                 sys.path.remove(entry_dir)

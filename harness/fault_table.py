@@ -206,8 +206,10 @@ def plot_table(rows, path):
         a.set_yticks(range(len(chans)), chans)
         a.set_title(title, fontsize=10)
         for (i, j), v in np.ndenumerate(M):
-            if np.isfinite(v):
-                a.text(j, i, f"{v:.2f}", ha="center", va="center", color="w" if cmap == "magma" else "k", fontsize=8)
+            if np.isfinite(v):      # white on dark cells, black on light ones
+                r, g, b, _ = im.cmap(im.norm(v))
+                a.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=8,
+                       color="w" if 0.299 * r + 0.587 * g + 0.114 * b < 0.5 else "k")
         fig.colorbar(im, ax=a)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

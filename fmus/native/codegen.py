@@ -318,22 +318,26 @@ def lateral_lines(desc):
 
 
 def full_bank_lines(desc):
-    """[N | -G | F] (T, n_w, n_w + 9), [M | -H | J], P, A_ref, the plant constants and value references of the
-    full-model FDI bank (inputs: STATES, h, the measured actuator outputs, the commands)."""
-    from design.fdi.full_scheduling import STATES
+    """Groups, decay rate, direction steps, the plant constants and value references of the full-model FDI bank
+    (the scheduled projection bank; inputs: STATES, h, the measured actuator outputs, the commands)."""
+    from design.fdi.full_scheduling import CHANNEL_INPUTS, DIRECTION_STEPS, STATES
     s = desc.slave
     bank = s.bank
-    if list(s.input_names[:len(STATES) + 1]) != list(STATES) + ["h"] or len(s.input_names) != len(STATES) + 15:
+    if list(s.input_names[:len(STATES) + 1]) != list(STATES) + ["h"] or len(s.input_names) != len(STATES) + 15 \
+            or len(CHANNEL_INPUTS) != 7:
         raise FmuBuildError(f"fdi_full_bank: inputs {s.input_names}; the C expects {', '.join(STATES)}, h, seven "
                             "measured actuator outputs and seven commands")
-    if bank.n_outputs != len(STATES) or bank.n_inputs != 1 or bank.n_r != len(s.faults) or bank.P is None:
-        raise FmuBuildError("fdi_full_bank: the C expects y = the eight states, one (fictitious) input, one residual "
-                            "per group and filters[].P")
+    group_of = [-1] * len(CHANNEL_INPUTS)
+    for g, members in enumerate(bank.groups):
+        for j in members:
+            group_of[j] = g
+    names = ", ".join(f'"{f}"' for f in bank.faults)
     lines = plant_data_lines(_plant_of(s))
-    lines += [_define("FB_NW", bank.n_w), _define("FB_NR", bank.n_r), _define("FB_T", bank.n_parameters + 1),
-              _define("N_IN", len(s.input_names)),
-              c_array("double", "FB_NGF", bank._NGF), c_array("double", "FB_MHJ", bank._MHJ),
-              c_array("double", "FB_PMAT", bank.P), c_array("double", "FB_AREF", s.scheduling.A_ref),
+    lines += [_define("FB_NR", len(bank.groups)), _define("N_IN", len(s.input_names)),
+              _define("FB_DECAY_RATE", c_number(bank.decay_rate)),
+              c_array("double", "DIRECTION_STEPS", DIRECTION_STEPS),
+              _ints("GROUP_OF", group_of), _ints("GROUP_FIRST", [m[0] for m in bank.groups]),
+              f"static const char *const GROUP_NAMES[{len(bank.groups)}] = {{{names}}};\n",
               _ints("VR_IN", [desc.vr(nm) for nm in s.input_names]),
               _define("VR_SUBSTEPS", desc.vr("substeps")), _define("VR_USE_COMMANDS", desc.vr("use_commands")),
               _ints("VR_THRESHOLD", [desc.vr(f"threshold.{f}") for f in s.faults]),
@@ -345,8 +349,8 @@ def full_bank_lines(desc):
 def _plant_of(slave):
     """The AircraftPlant whose rigid body the full bank's scheduling evaluates (its actuators: the nominal ones)."""
     from models.plant import AircraftPlant
-    plant = AircraftPlant(slave.scheduling.rigid_body.data)
-    if plant.rigid_body.mass != slave.scheduling.rigid_body.mass:
+    plant = AircraftPlant(slave.bank.scheduling.rigid_body.data)
+    if plant.rigid_body.mass != slave.bank.scheduling.rigid_body.mass:
         raise FmuBuildError("fdi_full_bank: the scheduling's rigid body is not the aircraft data's")
     return plant
 

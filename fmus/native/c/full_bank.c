@@ -1,11 +1,17 @@
-/* Native full-model FDI bank FMU (fmus/pythonfmu/slaves/fdi_full_bank_fmu.py): the residual generators
- * w' = N w - G y + F(rho) [1], r = M w - H y of the bank file, y = [V, alpha, beta, p, q, r, phi, theta],
- * rho = f(y, h, u) - A_ref y (design/fdi/full_scheduling.py: the rigid-body equations of plant.c at the
- * measured state and the nominal actuator outputs u), u from healthy actuator and engine models driven by
- * the commands (fmus/pythonfmu/nominal_actuators.py) or the measured actuator outputs. A step holds the
- * mid-step values (y, h extrapolated from the previous point, u averaged over the step) through the exact
- * zero-order hold of w (truncated Taylor series, as filter_bank.c). The same variables, value references
- * and start values as the pythonfmu FMU. */
+/* Native full-model FDI bank FMU (fmus/pythonfmu/slaves/fdi_full_bank_fmu.py, the scheduled projection bank
+ * of design/fdi/scheduled_projection.py): per group g of channels
+ *
+ *     d_k = (y_k - y_k-1) / dt - f(y_m, h_m, u_m),   y_m = (y_k-1 + y_k) / 2 (h, u likewise)
+ *     r_k = a r_k-1 + (1 - a) h_g(y_m, h_m, u_m)^T d_k,   a = exp(-lambda dt)
+ *
+ * with f the rigid-body equations of plant.c at the measured state and the nominal actuator outputs u, the
+ * fault directions df/du_j by the difference quotients of design/fdi/full_scheduling.py (DIRECTION_STEPS)
+ * and h_g the least-norm row blind to the other groups' directions with unit gain to the group's first
+ * channel: h_g = p / |p|^2, p = own minus its orthogonal projection on the others' span. numpy takes that
+ * projection from an SVD, the C from modified Gram-Schmidt applied twice: the same projection to rounding.
+ * u from healthy actuator and engine models driven by the commands (fmus/pythonfmu/nominal_actuators.py)
+ * or the measured actuator outputs. The same variables, value references and start values as the pythonfmu
+ * FMU. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,14 +22,14 @@
 #include "model_data.h"
 
 #define NY 8                      /* V alpha beta p q r phi theta */
-#define NZ (FB_NW + NY + 1)       /* [w; y; 1] */
-#define ZOH_TOL 1e-15
+#define NU 7                      /* thrust, six surfaces */
+#define SINE_FLOOR 1e-3
 
 typedef struct {
-    double w[FB_NW];
-    double nominal[7];            /* thrust, six surfaces */
+    double r[FB_NR];
+    double nominal[NU];
     int has_previous;
-    double prev_dt, prev_y[NY], prev_h;
+    double prev_y[NY], prev_h, prev_u[NU], step;
     PropState prop;
 } FullBank;
 
@@ -39,12 +45,14 @@ void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (vo
 
 static double in(const Instance *inst, int i) { return inst->v[VR_IN[i]]; }
 
-/* FullScheduling.values; 0 ok, 1 with a message */
-static int scheduling(const double y[NY], double h, const double u[7], double rho[NY], char *err, size_t nerr)
+/* FullScheduling.rates_and_directions; 0 ok, 1 with a message */
+static int rates_and_directions(const double y[NY], double h, const double u[NU], double f[NY], double L[NU][NY],
+                                char *err, size_t nerr)
 {
-    double x[12] = {0.0}, f[12];
-    int k, j, finite = 1;
+    double x[12] = {0.0}, full[12], g[12], du[NU];
+    int k, c, finite = 1;
     for (k = 0; k < NY; k++) finite = finite && isfinite(y[k]);
+    for (k = 0; k < NU; k++) finite = finite && isfinite(u[k]);
     if (!(y[0] > 0.0 && finite && isfinite(h))) {
         snprintf(err, nerr, "scheduling: needs finite signals and V > 0, got y=[%.17g, %.17g, %.17g, %.17g, %.17g, "
                  "%.17g, %.17g, %.17g], h=%.17g", y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], h);
@@ -56,58 +64,125 @@ static int scheduling(const double y[NY], double h, const double u[7], double rh
     }
     for (k = 0; k < NY; k++) x[k] = y[k];           /* STATES are the first eight rigid-body states */
     x[9] = h;
-    rigid_body_rates(&PLANT_DATA, x, u, NULL, f);
-    for (k = 0; k < NY; k++) {
-        double acc = 0.0;
-        for (j = 0; j < NY; j++) acc += FB_AREF[k][j] * y[j];
-        rho[k] = f[k] - acc;
+    rigid_body_rates(&PLANT_DATA, x, u, NULL, full);
+    for (k = 0; k < NY; k++) f[k] = full[k];
+    for (c = 0; c < NU; c++) {
+        memcpy(du, u, sizeof du);
+        du[c] += DIRECTION_STEPS[c];
+        rigid_body_rates(&PLANT_DATA, x, du, NULL, g);
+        for (k = 0; k < NY; k++) L[c][k] = (g[k] - full[k]) / DIRECTION_STEPS[c];
     }
     return 0;
 }
 
-static void measured_u(const Instance *inst, double u[7])
+static double dot(const double *a, const double *b)
 {
+    double s = 0.0;
     int k;
-    for (k = 0; k < 7; k++) u[k] = in(inst, NY + 1 + k);
+    for (k = 0; k < NY; k++) s += a[k] * b[k];
+    return s;
 }
 
-static void current_u(const Instance *inst, const FullBank *s, double u[7])
+/* projection_rows: H[g] and the sines */
+static void projection_rows(const double L[NU][NY], double H[FB_NR][NY], double sines[FB_NR])
+{
+    int g, j, k, pass;
+    for (g = 0; g < FB_NR; g++) {
+        double Q[NU][NY], p[NY], pp, norm_own, s0 = 0.0;
+        int nq = 0;
+        for (j = 0; j < NU; j++) {               /* an orthonormal basis of the others' span */
+            double q[NY], nrm;
+            if (GROUP_OF[j] == g) continue;
+            memcpy(q, L[j], sizeof q);
+            for (pass = 0; pass < 2; pass++) {
+                for (k = 0; k < nq; k++) {
+                    double c = dot(Q[k], q);
+                    int i;
+                    for (i = 0; i < NY; i++) q[i] -= c * Q[k][i];
+                }
+            }
+            nrm = sqrt(dot(q, q));
+            if (sqrt(dot(L[j], L[j])) > s0) s0 = sqrt(dot(L[j], L[j]));
+            if (!(nrm > 1e-12 * s0)) continue;    /* (numerically) in the span already: rank deficient */
+            for (k = 0; k < NY; k++) Q[nq][k] = q[k] / nrm;
+            nq++;
+        }
+        memcpy(p, L[GROUP_FIRST[g]], sizeof p);
+        for (pass = 0; pass < 2; pass++) {
+            for (k = 0; k < nq; k++) {
+                double c = dot(Q[k], p);
+                int i;
+                for (i = 0; i < NY; i++) p[i] -= c * Q[k][i];
+            }
+        }
+        pp = dot(p, p);
+        norm_own = sqrt(dot(L[GROUP_FIRST[g]], L[GROUP_FIRST[g]]));
+        sines[g] = norm_own > 0.0 ? sqrt(pp) / norm_own : 0.0;
+        for (k = 0; k < NY; k++) H[g][k] = pp > 0.0 ? p[k] / pp : 0.0;
+    }
+}
+
+static void measured_u(const Instance *inst, double u[NU])
+{
+    int k;
+    for (k = 0; k < NU; k++) u[k] = in(inst, NY + 1 + k);
+}
+
+static void current_u(const Instance *inst, const FullBank *s, double u[NU])
 {
     if (inst->v[VR_USE_COMMANDS] != 0.0) memcpy(u, s->nominal, sizeof s->nominal);
     else measured_u(inst, u);
 }
 
+/* ScheduledProjectionBank.residuals at the current inputs; 0 ok, 1 with a message */
+static int residuals(const Instance *inst, const FullBank *s, double r[FB_NR], char *err, size_t nerr)
+{
+    double y[NY], ym[NY], hm, u[NU], um[NU], f[NY], L[NU][NY], H[FB_NR][NY], sines[FB_NR], d[NY], a, h;
+    int k, g, low = 0;
+    if (!s->has_previous) {
+        memcpy(r, s->r, sizeof s->r);
+        return 0;
+    }
+    for (k = 0; k < NY; k++) y[k] = in(inst, k);
+    h = in(inst, NY);
+    current_u(inst, s, u);
+    for (k = 0; k < NY; k++) ym[k] = 0.5 * (s->prev_y[k] + y[k]);
+    hm = 0.5 * (s->prev_h + h);
+    for (k = 0; k < NU; k++) um[k] = 0.5 * (s->prev_u[k] + u[k]);
+    if (rates_and_directions(ym, hm, um, f, L, err, nerr)) return 1;
+    projection_rows(L, H, sines);
+    for (g = 1; g < FB_NR; g++)
+        if (sines[g] < sines[low]) low = g;
+    if (sines[low] < SINE_FLOOR) {
+        snprintf(err, nerr, "isolation: the %s direction is within sine %.2g of the other groups' span at V = %.4g "
+                 "m/s, alpha = %.4g rad (Proposition 4 fails there)", GROUP_NAMES[low], sines[low], ym[0], ym[1]);
+        return 1;
+    }
+    for (k = 0; k < NY; k++) d[k] = (y[k] - s->prev_y[k]) / s->step - f[k];
+    a = exp(-FB_DECAY_RATE * s->step);
+    for (g = 0; g < FB_NR; g++) r[g] = a * s->r[g] + (1.0 - a) * dot(H[g], d);
+    return 0;
+}
+
 static void initial_state(Instance *inst, FullBank *s)
 {
-    int j, k;
-    for (j = 0; j < FB_NW; j++) {
-        double acc = 0.0;
-        for (k = 0; k < NY; k++) acc += FB_PMAT[j][k] * in(inst, k);
-        s->w[j] = acc;
-    }
-    measured_u(inst, s->nominal);
+    memset(s->r, 0, sizeof s->r);
     s->has_previous = 0;
+    measured_u(inst, s->nominal);
 }
 
 void model_outputs(Instance *inst)
 {
     FullBank *s = (FullBank *)inst->model;
-    double y[NY], u[7], rho[NY], z[NZ];
+    double r[FB_NR];
     char err[400];
-    int k, j, bad;
+    int k, bad;
     if (inst->mode == MODE_INIT) initial_state(inst, s);    /* the state follows the inputs set so far */
-    for (k = 0; k < NY; k++) y[k] = in(inst, k);
-    current_u(inst, s, u);
-    bad = scheduling(y, in(inst, NY), u, rho, err, sizeof err);
-    for (j = 0; j < FB_NW; j++) z[j] = s->w[j];
-    for (k = 0; k < NY; k++) z[FB_NW + k] = y[k];
-    z[FB_NW + NY] = 1.0;
+    bad = residuals(inst, s, r, err, sizeof err);
     for (k = 0; k < FB_NR; k++) {
-        double r = 0.0;
-        for (j = 0; j < NZ; j++) r += FB_MHJ[k][j] * z[j];
-        if (bad) r = NAN;
-        inst->v[VR_RESIDUAL[k]] = r;
-        inst->v[VR_ALARM[k]] = fabs(r) > inst->v[VR_THRESHOLD[k]] ? 1.0 : 0.0;
+        double v = bad ? NAN : r[k];
+        inst->v[VR_RESIDUAL[k]] = v;
+        inst->v[VR_ALARM[k]] = fabs(v) > inst->v[VR_THRESHOLD[k]] ? 1.0 : 0.0;
     }
 }
 
@@ -139,69 +214,6 @@ int model_exit_initialization(Instance *inst)
     }
     initial_state(inst, s);
     return ST_OK;
-}
-
-/* bound a^K / (K+1)! / (1 - a / (K+2)) of the series tail (design/fdi/filter_bank.py) */
-static double truncation_bound(double a, int K)
-{
-    double f = 1.0;
-    int k;
-    if (a >= K + 2) return INFINITY;
-    for (k = 2; k <= K + 1; k++) f *= (double)k;
-    return pow(a, (double)K) / f / (1.0 - a / (K + 2));
-}
-
-/* w after dt with coef = [1, rho] and z = [w; y; 1] held: the exact zero-order hold */
-static void zoh_step(FullBank *s, const double coef[FB_T], const double z[NZ], double dt)
-{
-    double A[FB_NW][FB_NW], c[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
-    int i, j, t, substeps, terms, n, k;
-    for (i = 0; i < FB_NW; i++) {
-        double ci = 0.0;
-        for (j = 0; j < FB_NW; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            A[i][j] = acc * dt;
-        }
-        for (j = FB_NW; j < NZ; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            ci += acc * z[j];
-        }
-        c[i] = ci * dt;
-    }
-    for (j = 0; j < FB_NW; j++) {
-        double col = 0.0;
-        for (i = 0; i < FB_NW; i++) col += fabs(A[i][j]);
-        if (col > a) a = col;
-    }
-    substeps = a <= 1.0 ? 1 : (int)ceil(a);
-    for (i = 0; i < FB_NW; i++) {
-        for (j = 0; j < FB_NW; j++) A[i][j] /= substeps;
-        c[i] /= substeps;
-    }
-    terms = 1;
-    while (truncation_bound(a / substeps, terms) > ZOH_TOL) terms++;
-    for (n = 0; n < substeps; n++) {
-        for (i = 0; i < FB_NW; i++) {
-            double acc = 0.0;
-            for (j = 0; j < FB_NW; j++) acc += A[i][j] * s->w[j];
-            v[i] = acc + c[i];
-            sum[i] = v[i];
-        }
-        for (k = 2; k <= terms; k++) {
-            for (i = 0; i < FB_NW; i++) {
-                double acc = 0.0;
-                for (j = 0; j < FB_NW; j++) acc += A[i][j] * v[j];
-                nv[i] = acc / k;
-            }
-            for (i = 0; i < FB_NW; i++) {
-                v[i] = nv[i];
-                sum[i] += v[i];
-            }
-        }
-        for (i = 0; i < FB_NW; i++) s->w[i] += sum[i];
-    }
 }
 
 /* NominalActuators.step: the healthy actuators and engine over dt, commands and full-throttle thrust held */
@@ -246,44 +258,24 @@ static int nominal_step(Instance *inst, FullBank *s, double V, double h, double 
 int model_do_step(Instance *inst, double t, double dt)
 {
     FullBank *s = (FullBank *)inst->model;
-    double y[NY], y_mid[NY], h, h_mid, u[7], u_mid[7], coef[FB_T], z[NZ];
+    double r[FB_NR], u[NU];
     char err[400];
     int k;
-    for (k = 0; k < NY; k++) y[k] = in(inst, k);
-    h = in(inst, NY);
+    if (residuals(inst, s, r, err, sizeof err)) {
+        rt_log(inst, ST_ERROR, "at t = %.6g s: %s", t, err);
+        return ST_DISCARD;
+    }
+    /* ScheduledProjectionBank.advance: the point's residuals become the state */
     current_u(inst, s, u);
-    if (scheduling(y, h, u, coef + 1, err, sizeof err)) {       /* the point of t must be usable */
-        rt_log(inst, ST_ERROR, "scheduling at t = %.6g s: %s", t, err);
-        return ST_DISCARD;
-    }
-    if (s->has_previous && s->prev_dt == dt) {
-        for (k = 0; k < NY; k++) y_mid[k] = 1.5 * y[k] - 0.5 * s->prev_y[k];
-        h_mid = 1.5 * h - 0.5 * s->prev_h;
-    } else {
-        memcpy(y_mid, y, sizeof y);
-        h_mid = h;
-    }
-    if (inst->v[VR_USE_COMMANDS] != 0.0) {
-        if (nominal_step(inst, s, y[0], h, dt)) {
-            rt_log(inst, ST_ERROR, "nominal engine at t = %.6g s: V or h outside the propulsion model's range", t);
-            return ST_DISCARD;
-        }
-        for (k = 0; k < 7; k++) u_mid[k] = 0.5 * (u[k] + s->nominal[k]);
-    } else {
-        memcpy(u_mid, u, sizeof u);
-    }
-    coef[0] = 1.0;
-    if (scheduling(y_mid, h_mid, u_mid, coef + 1, err, sizeof err)) {
-        rt_log(inst, ST_ERROR, "scheduling at t = %.6g s: %s", t, err);
-        return ST_DISCARD;
-    }
-    for (k = 0; k < FB_NW; k++) z[k] = s->w[k];
-    for (k = 0; k < NY; k++) z[FB_NW + k] = y_mid[k];
-    z[FB_NW + NY] = 1.0;
-    zoh_step(s, coef, z, dt);
+    memcpy(s->r, r, sizeof r);
+    for (k = 0; k < NY; k++) s->prev_y[k] = in(inst, k);
+    s->prev_h = in(inst, NY);
+    memcpy(s->prev_u, u, sizeof u);
+    s->step = dt;
     s->has_previous = 1;
-    s->prev_dt = dt;
-    memcpy(s->prev_y, y, sizeof y);
-    s->prev_h = h;
+    if (inst->v[VR_USE_COMMANDS] != 0.0 && nominal_step(inst, s, in(inst, 0), in(inst, NY), dt)) {
+        rt_log(inst, ST_ERROR, "nominal engine at t = %.6g s: V or h outside the propulsion model's range", t);
+        return ST_DISCARD;
+    }
     return ST_OK;
 }

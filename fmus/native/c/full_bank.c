@@ -84,7 +84,7 @@ static double dot(const double *a, const double *b)
 }
 
 /* projection_rows: H[g] and the sines */
-static void projection_rows(const double L[NU][NY], double H[FB_NR][NY], double sines[FB_NR])
+static void projection_rows(double L[NU][NY], double H[FB_NR][NY], double sines[FB_NR])
 {
     int g, j, k, pass;
     for (g = 0; g < FB_NR; g++) {

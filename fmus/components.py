@@ -111,7 +111,7 @@ FMU_SPECS = (
             needs_surfaces=("right_aileron", "left_aileron", "right_flap", "left_flap", "rudder"),
             needs_propulsion="propeller"),
     FmuSpec("fdi_filter_bank", "fdi_filter_bank_fmu.py", "FdiFilterBankFmu",
-            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py"),
+            fmus_modules=("pythonfmu/slave_base.py", "pythonfmu/shared_models.py", "pythonfmu/nominal_actuators.py"),
             design_modules=("fdi/filter_bank.py", "fdi/model.py", "fdi/stabilizer_lpv.py", "common/json_files.py"),
             artifacts=(("fdi_filters.json", "fdi_filters.json"), ("fdi_model.json", "fdi_model.json")),
             description="geometric LPV FDI filter bank with alarm thresholds"),

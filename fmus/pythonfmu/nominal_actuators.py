@@ -46,30 +46,44 @@ class NominalActuators:
 
     def step(self, thrust_cmd, surface_cmds, V, h, dt, substeps=1):
         """Advance by dt with the commands (N; rad, 6) and the full-throttle thrust at (V, h) held."""
-        hs = dt / substeps
-        h2, h6 = 0.5 * hs, hs / 6.0
         for i, (lim, rl, bw) in enumerate(self._limits):
-            c = surface_cmds[i]
-            c = lim if c > lim else (-lim if c < -lim else c)
-            s = self.surfaces[i]
-            for _ in range(substeps):
-                b1 = bw * (c - s)
-                b1 = rl if b1 > rl else (-rl if b1 < -rl else b1)
-                b2 = bw * (c - (s + h2 * b1))
-                b2 = rl if b2 > rl else (-rl if b2 < -rl else b2)
-                b3 = bw * (c - (s + h2 * b2))
-                b3 = rl if b3 > rl else (-rl if b3 < -rl else b3)
-                b4 = bw * (c - (s + hs * b3))
-                b4 = rl if b4 > rl else (-rl if b4 < -rl else b4)
-                s = s + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                s = lim if s > lim else (-lim if s < -lim else s)
-            self.surfaces[i] = s
+            self.surfaces[i] = surface_rk4(surface_cmds[i], self.surfaces[i], lim, rl, bw, dt, substeps)
         T_max = max(0.0, self.propulsion.max_thrust(float(V), density(float(h))))
-        deriv, T = self.engine.derivative, self.thrust
-        for _ in range(substeps):
-            c1 = deriv(T, thrust_cmd, T_max)
-            c2 = deriv(T + h2 * c1, thrust_cmd, T_max)
-            c3 = deriv(T + h2 * c2, thrust_cmd, T_max)
-            c4 = deriv(T + hs * c3, thrust_cmd, T_max)
-            T = T + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-        self.thrust = T
+        self.thrust = engine_rk4(self.engine.derivative, self.thrust, thrust_cmd, T_max, dt, substeps)
+
+
+def surface_rk4(cmd, position, limit, rate_limit, bandwidth, dt, substeps=1):
+    """Position (rad) of a healthy surface actuator after dt (s): ``substeps`` RK4 steps of the law above
+    with the command (rad) held; the operations of the plant's, so equal to its result to the bit."""
+    hs = dt / substeps
+    h2, h6 = 0.5 * hs, hs / 6.0
+    lim, rl, bw = limit, rate_limit, bandwidth
+    c = lim if cmd > lim else (-lim if cmd < -lim else cmd)
+    s = position
+    for _ in range(substeps):
+        b1 = bw * (c - s)
+        b1 = rl if b1 > rl else (-rl if b1 < -rl else b1)
+        b2 = bw * (c - (s + h2 * b1))
+        b2 = rl if b2 > rl else (-rl if b2 < -rl else b2)
+        b3 = bw * (c - (s + h2 * b2))
+        b3 = rl if b3 > rl else (-rl if b3 < -rl else b3)
+        b4 = bw * (c - (s + hs * b3))
+        b4 = rl if b4 > rl else (-rl if b4 < -rl else b4)
+        s = s + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        s = lim if s > lim else (-lim if s < -lim else s)
+    return s
+
+
+def engine_rk4(derivative, thrust, thrust_cmd, max_thrust, dt, substeps=1):
+    """Thrust (N) of a healthy engine after dt (s): ``substeps`` RK4 steps of ``derivative(T, cmd, T_max)``
+    (:meth:`models.actuators.Engine.derivative`) with the command (N) and full-throttle thrust (N) held."""
+    hs = dt / substeps
+    h2, h6 = 0.5 * hs, hs / 6.0
+    T = thrust
+    for _ in range(substeps):
+        c1 = derivative(T, thrust_cmd, max_thrust)
+        c2 = derivative(T + h2 * c1, thrust_cmd, max_thrust)
+        c3 = derivative(T + h2 * c2, thrust_cmd, max_thrust)
+        c4 = derivative(T + hs * c3, thrust_cmd, max_thrust)
+        T = T + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+    return T

@@ -60,6 +60,7 @@ Cost: rho, y, u and the outputs of a communication point are computed once
 (when the master first reads an output or steps) and kept until an input or
 a parameter is set or the state moves; ``do_step`` reuses them.
 """
+from fmus.pythonfmu.nominal_actuators import engine_rk4, surface_rk4
 from fmus.pythonfmu.shared_models import aircraft_plant
 from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
@@ -333,34 +334,12 @@ class FdiFilterBankFmu(ProjectSlave):
         clipped after each step; thrust rate from Engine.derivative), so without a fault they equal
         the plant's to the bit."""
         v = self.inputs
-        h = dt / self.substeps
-        h2, h6 = 0.5 * h, h / 6.0
         for i, cmd_i, lim, rl, bw in self._surface_channels:
-            c = v[cmd_i]
-            c = lim if c > lim else (-lim if c < -lim else c)
-            s = self.surf[i]
-            for _ in range(self.substeps):
-                b1 = bw * (c - s)
-                b1 = rl if b1 > rl else (-rl if b1 < -rl else b1)
-                b2 = bw * (c - (s + h2 * b1))
-                b2 = rl if b2 > rl else (-rl if b2 < -rl else b2)
-                b3 = bw * (c - (s + h2 * b2))
-                b3 = rl if b3 > rl else (-rl if b3 < -rl else b3)
-                b4 = bw * (c - (s + h * b3))
-                b4 = rl if b4 > rl else (-rl if b4 < -rl else b4)
-                s = s + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                s = lim if s > lim else (-lim if s < -lim else s)
-            self.surf[i] = s
+            self.surf[i] = surface_rk4(v[cmd_i], self.surf[i], lim, rl, bw, dt, self.substeps)
         if self._thrust_cmd_index is not None:
             T_max = max(0.0, self.propulsion.max_thrust(float(v[self.v_index]), density(float(v[self.h_index]))))
-            deriv, cmd, T = self.engine.derivative, v[self._thrust_cmd_index], self.thrust_state
-            for _ in range(self.substeps):
-                c1 = deriv(T, cmd, T_max)
-                c2 = deriv(T + h2 * c1, cmd, T_max)
-                c3 = deriv(T + h2 * c2, cmd, T_max)
-                c4 = deriv(T + h * c3, cmd, T_max)
-                T = T + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-            self.thrust_state = T
+            self.thrust_state = engine_rk4(self.engine.derivative, self.thrust_state, v[self._thrust_cmd_index],
+                                           T_max, dt, self.substeps)
 
 
 def _entries(indices):

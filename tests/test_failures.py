@@ -68,33 +68,28 @@ def test_a_diverging_plant_fails_the_run_with_its_reason_and_keeps_the_results(f
         assert os.path.getsize(tmp_path / "out" / name) > 0
 
 
-def _nominal_master(fmu_dir, tmp_path):
-    """The nominal closed loop's Master, its wiring and its extracted FMUs (as run_scenario builds them)."""
-    from fmpy import read_model_description
-    from harness.closed_loop import closed_loop_wiring
+def _nominal_master(fmu_dir):
+    """The nominal closed loop's Master, its wiring and its extracted FMUs (as harness run sets them up)."""
     from harness.master import Master
-    from harness.run import extract_once, fdi_thresholds, locate_fmus, reference_function, trim_scenario
+    from harness.run import extract_once, reference_function, trim_scenario
     from harness.scenario import load_scenario
+    from harness.ssp import scenario_wiring
     from harness.wiring import check_wiring
     scenario = load_scenario(os.path.join(REPO, "harness", "scenarios", "nominal.toml"))
-    paths = locate_fmus(scenario, fmu_dir, build_missing=False)
-    plant, point, initial, hold, trim_outputs = trim_scenario(scenario)
-    instance = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller", "fdi": "fdi"}
-    mds = {instance[k]: read_model_description(p) for k, p in paths.items()}
-    fdi_params, _ = fdi_thresholds(mds["fdi"], scenario)
-    wiring = closed_loop_wiring(scenario, fmu_dir, mds, initial, hold, fdi_params, trim_outputs, span=plant.data.b)
-    plan = check_wiring(wiring, mds)
+    wiring, mds = scenario_wiring(scenario, fmu_dir)
+    trim_outputs = trim_scenario(scenario)[4]
     unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
-    master = Master(wiring, plan, mds, scenario.step_size, 100, 0.0, reference_function(scenario, trim_outputs))
+    master = Master(wiring, check_wiring(wiring, mds), mds, scenario.step_size, 100, 0.0,
+                    reference_function(scenario, trim_outputs))
     return master, wiring, unzip
 
 
-def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(fmu_dir, tmp_path):
+def test_after_fmi2fatal_no_call_reaches_that_fmu_and_the_others_are_terminated(fmu_dir):
     """A filter bank given a NaN threshold fails fmi2ExitInitializationMode with fmi2Fatal: the master
     sends it nothing more (the slave logs any call that reaches it after fmi2Fatal: none is logged)
     and terminates and frees the three others."""
     from harness.wiring import Port
-    master, wiring, unzip = _nominal_master(fmu_dir, tmp_path)
+    master, wiring, unzip = _nominal_master(fmu_dir)
     wiring.parameters[Port("fdi", "threshold.thrust")] = float("nan")
     result = master.run(unzip)
     assert result.status == "failed"

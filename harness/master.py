@@ -1,66 +1,74 @@
-"""Fixed-step co-simulation master over fmpy's FMI 2.0 co-simulation interface.
+"""Fixed-step co-simulation master over fmpy's FMI 2.0 and FMI 3.0 co-simulation interfaces.
 
 Algorithm (communication step h, points t_k = t_0 + k h, k = 0..N)
 ------------------------------------------------------------------
-Set-up (FMI 2.0 initialisation): instantiate every FMU, set the parameters
-and the constant inputs, ``fmi2SetupExperiment(t_0)`` and
-``fmi2EnterInitializationMode`` on every FMU; then, still in initialisation
-mode, every input a connection or a master source determines is set: the
-sources of t_0 first, then for each instance in the plan's order its inputs
-known so far are set and its outputs read (their initial values, computed
-from the parameters and inputs set) and passed on; the inputs fed by
-instances later in the order (no direct feedthrough: the wiring check
-refuses loops) are set last. Only then ``fmi2ExitInitializationMode`` is
-called on every FMU, so each FMU leaves initialisation at the state its
+Set-up (initialisation as the FMI standard has it): instantiate every FMU,
+set the parameters and the constant inputs, enter initialisation mode on
+every FMU (FMI 2.0: ``fmi2SetupExperiment(t_0)`` then
+``fmi2EnterInitializationMode``; FMI 3.0: ``fmi3EnterInitializationMode``
+with start time t_0); then, still in initialisation mode, every input a
+connection or a master source determines is set: the sources of t_0 first,
+then for each instance in the plan's order its outputs are read (their
+initial values, computed from the parameters and the inputs set so far) and
+passed on at once to the inputs they drive, so that an instance's inputs
+from instances before it in the order are set before its outputs are read
+and those from instances after it (no direct feedthrough: the wiring check
+refuses loops) before it leaves initialisation mode. Only then every FMU
+leaves initialisation mode, so each one leaves it at the state its
 parameters and its inputs at t_0 imply (the filter bank at ``w = P x(t_0)``
 and its nominal actuators at the measured ones, the controller at rest
 about its ``trim.*`` parameters).
 
 At each communication point t_k:
 
-1. for each instance in the plan's order (every instance after the
+1. the master-computed sources (reference commands) of t_k are set on the
+   instances they drive, when they differ from those of t_k-1 (one set call
+   per instance);
+2. for each instance in the plan's order (every instance after the
    instances feeding its direct-feedthrough inputs, see
-   :mod:`harness.wiring`): set its inputs that changed since they were
-   last set - the master-computed sources (reference commands) of t_k and
-   the outputs of the instances before it - with one ``fmi2SetReal`` /
-   ``fmi2SetBoolean`` call each; read its outputs at t_k (one
-   ``fmi2GetReal`` / ``fmi2GetBoolean`` call each) and pass them on to
-   the inputs they drive;
-2. log the point (every output read at t_k);
-3. if k < N, for each instance: set its inputs that changed after it was
-   read (outputs of instances later in the order), then call
-   ``fmi2DoStep(t_k, h)``. The inputs stay as set at t_k over the whole
-   step (zero-order hold).
+   :mod:`harness.wiring`): its outputs at t_k are read with one get call
+   per type, and each destination instance gets the values it takes from
+   them with one set call per type (an FMI input keeps its value until it
+   is set again);
+3. the point is logged (every output read at t_k);
+4. if k < N, every instance steps from t_k to t_k+1 (``fmi2DoStep`` /
+   ``fmi3DoStep``). The inputs stay as set at t_k over the whole step
+   (zero-order hold).
 
 So outputs are propagated in dependency (Gauss-Seidel) order *within* a
 communication point, which resolves direct feedthrough (a controller's D
 term, the aircraft's fault feedthrough) exactly at t_k, while the steps
 themselves are Jacobi: every FMU advances from t_k to t_k+1 on inputs of
 t_k, and no FMU sees another's output at t_k+1 before its own step. An
-algebraic loop is refused by the wiring check. An FMI input keeps its value
-until it is set again, so setting only the values that changed gives every
-FMU exactly the inputs a master setting all of them would.
+algebraic loop is refused by the wiring check.
 
-Cost: the stepping loop makes at most one set, one get (per type) and one
-``fmi2DoStep`` call per instance per point, through the FMU's C functions
-directly (fmpy's wrappers around them are used for the set-up only); the
-logged values are kept as the tuples read and assembled into the time series
-at the end; the objects that exist when the loop starts are frozen for the
+Cost: the stepping loop makes, per point, one get call per instance and
+type, one set call per connected pair of instances and type, and one step
+call per instance, through the FMU's C functions directly (fmpy's wrappers
+are used for the set-up only), with arguments made once before the loop:
+an instance's outputs are read into one buffer, ordered so that the values
+each destination takes from it are one contiguous slice, and the set call
+of that destination reads them from there, so no value passes through
+Python; the buffer is copied into the run's log with one ``memmove``. The
+reference commands are evaluated over the whole time grid before the loop
+(``source_table``, or ``sources`` called at each point during the
+set-up). The objects that exist when the loop starts are frozen for the
 garbage collector (``gc.freeze``, after one full collection so that no
-garbage of earlier work is frozen and kept: 40 runs in one process grew by
-10 MB a run without it) until it ends, so the collections the
-loop's allocations trigger do not walk the whole heap (measured over the
-default scenario: 95-164 ms of collections in a 2.3-3 s run before, 17 ms
-after). :attr:`Result.step_cost` gives each instance's share.
+garbage of earlier work is frozen and kept) until it ends.
+:attr:`Result.step_cost` gives each instance's share, timed on one
+communication point in :data:`COST_SAMPLE` (the clock calls would cost as
+much as a native FMU's step if every point were timed).
 
-A failure (an FMU returning fmi2Discard/Error/Fatal, an exception) stops
+A failure (an FMU returning Discard, Error or Fatal, an exception) stops
 the run; everything logged up to the last complete point is kept, and
 :attr:`Result.failure` says which FMU failed, in which call, at what time,
-and the messages that FMU logged at error or fatal status during the
-failing communication point, in full. Clean-up follows FMI 2.0: an FMU that
-returned fmi2Fatal gets no further call (not even ``fmi2FreeInstance``); one
-that returned fmi2Error is freed without ``fmi2Terminate``; every other FMU
-is terminated and freed.
+and the messages that FMU logged at discard, error or fatal status during
+the failing communication point, in full. An FMI 3.0 FMU whose
+``fmi3DoStep`` asks to terminate the simulation, or returns early, stops
+the run the same way (the master has no event handling). Clean-up follows
+the standard: an FMU that returned Fatal gets no further call (not even
+free instance); one that returned Error is freed without terminate; every
+other FMU is terminated and freed.
 
 SIGINT (Ctrl-C) during :meth:`Master.run` (in the main thread) does not
 raise inside an FMU: the master's handler only notes it, the loop stops at
@@ -71,7 +79,7 @@ import gc
 import signal
 import threading
 import time
-from ctypes import c_double, c_size_t, c_void_p
+from ctypes import byref, c_bool, c_double, c_int, c_size_t, c_uint, c_void_p, memmove, sizeof
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +91,13 @@ from harness.wiring import Port
 #: logger in a process-wide global and every fmpy FMU instantiated later with fmpy's default callbacks logs
 #: through it, so it is kept alive here after its master is gone (freed, it crashed the next FMU that logged).
 _PROXIED = []
+
+#: One communication point in COST_SAMPLE (the first, then every COST_SAMPLE-th) is timed per instance.
+COST_SAMPLE = 32
+
+#: The kind of value the master moves for each variable type of FMI 2.0 and FMI 3.0 (as fmpy names them).
+KIND_OF_TYPE = {"Real": "Real", "Float64": "Real", "Boolean": "Boolean",
+                "Integer": "Integer", "Enumeration": "Integer", "Int32": "Integer"}
 
 
 class SimulationError(RuntimeError):
@@ -104,11 +119,12 @@ class Result:
         (the FMUs run in-process; unlike wall_time it does not grow when other
         processes compete for the processor)
     setup_time : float, s
-    step_cost : dict, instance -> mean wall time of its doStep + get/set calls per step, s
+    step_cost : dict, instance -> mean wall time of its step + get/set calls per communication point, s
+        (timed on one point in COST_SAMPLE)
     messages : list of (instance, status, message) the FMUs logged
     status : "completed", "failed" or "interrupted" (SIGINT)
     closing : dict, instance -> how it was closed ("terminated and freed", "freed (after fmi2Error)",
-        "no call after fmi2Fatal")
+        "no call after fmi2Fatal"; fmi3... for an FMI 3.0 FMU)
     """
     time: np.ndarray
     columns: list
@@ -126,8 +142,10 @@ class Result:
         return self.data[:, self.columns.index(name)]
 
 
+
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-FMI2_ERROR, FMI2_FATAL = 3, 4
+FMI_ERROR, FMI_FATAL = 3, 4
+FMI2_ERROR, FMI2_FATAL = FMI_ERROR, FMI_FATAL       # the same codes in FMI 2.0 and FMI 3.0
 
 
 class Interrupted(Exception):
@@ -135,170 +153,202 @@ class Interrupted(Exception):
 
 
 class FmiCallError(RuntimeError):
-    """An FMI function of the stepping loop returned fmi2Discard, fmi2Error or fmi2Fatal."""
+    """An FMI function of the stepping loop returned Discard, Error or Fatal (or asked to stop)."""
 
-    def __init__(self, call, status):
+    def __init__(self, call, status, detail=None):
         label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
-        super().__init__(f"{call} returned fmi2{label.capitalize()}")
+        prefix = call[:4] if call.startswith("fmi") else "fmi2"
+        super().__init__(detail or f"{call} returned {prefix}{label.capitalize()}")
         self.call = call
         self.status = status
 
 
-def _c_function(inst, name):
-    """The FMU's C function ``name`` for the stepping loop, called with ctypes arguments only.
+def _c_library(path):
+    """The FMU's library opened a second time as a ``ctypes.PyDLL``, for the stepping loop.
 
-    A function object of its own, from the FMU's library opened a second time
-    as a ``ctypes.PyDLL`` (fmpy's functions and their declared argument types
-    stay as they are), without declared argument types: the loop passes
+    Its functions are called without declared argument types (fmpy's
+    functions and their declarations stay as they are): the loop passes
     ready-made ctypes objects, which spares ctypes converting every argument
-    at every call (about 1 us per call with an array), and a PyDLL function
+    at every call (about 1 us per call with an array); and a PyDLL function
     keeps the interpreter lock during the call: a pythonfmu FMU, which runs
     in this interpreter, then does not have to take it back, and the master
-    runs no other Python thread that could want it meanwhile. Returns the
-    fmi2Status as an int.
+    runs no other Python thread that could want it meanwhile.
     """
-    from ctypes import PyDLL, c_int
-    if inst.loop_library is None:
-        inst.loop_library = PyDLL(inst.fmu.dll._name)
-    f = inst.loop_library[name]
-    f.argtypes = None
-    f.restype = c_int
-    return f
+    from ctypes import PyDLL
+    return PyDLL(path)
 
 
 class _Instance:
-    """One FMU instance: fmpy's FMU2Slave for the set-up, its C functions for the stepping loop."""
+    """One FMU instance: fmpy's FMU2Slave / FMU3Slave for the set-up, its C functions for the stepping loop.
 
-    def __init__(self, name, path, md, unzip_dir, callbacks):
-        from fmpy.fmi2 import FMU2Slave
+    Attributes of the loop
+    ----------------------
+    version : 2 or 3
+    component : c_void_p, the fmi2Component / fmi3Instance
+    get_call, set_call : dict, kind ("Real", "Boolean") -> (C function, its name)
+    value_type : dict, kind -> ctypes type of one value
+    step_args : tuple, the arguments of the step call after (component, t, h)
+    """
+
+    def __init__(self, name, path, md, unzip_dir, master):
         self.name = name
         self.md = md
+        self.version = 3 if str(md.fmiVersion).startswith("3") else 2
         self.vars = {v.name: v for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        ident = md.coSimulation.modelIdentifier
+        if self.version == 2:
+            from fmpy.fmi2 import FMU2Slave
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=ident, instanceName=name)
+            self.fmu.instantiate(callbacks=master.fmi2_callbacks(), loggingOn=True)
+        else:
+            from fmpy.fmi3 import FMU3Slave
+            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir, modelIdentifier=ident, instanceName=name)
+            self.fmu.instantiate(loggingOn=True, logMessage=master.fmi3_logger(name))
+        self.prefix = f"fmi{self.version}"
         self.component = c_void_p(self.fmu.component)
-        self.loop_library = None
-        self._do_step = _c_function(self, "fmi2DoStep")
-        self._h = c_double(0.0)
-        self.real_inputs = self.bool_inputs = None  # _InputBlock, set by the master's plan
-        self.input_blocks = ()                      # those of the two that exist
-        self.readers = []                           # _OutputBlock per type read at each point
+        library = _c_library(self.fmu.dll._name)
+
+        def c_function(call):
+            f = library[call]
+            f.argtypes = None
+            f.restype = c_int
+            return f, call
+        if self.version == 2:
+            self.get_call = {"Real": c_function("fmi2GetReal"), "Boolean": c_function("fmi2GetBoolean")}
+            self.set_call = {"Real": c_function("fmi2SetReal"), "Boolean": c_function("fmi2SetBoolean")}
+            self.value_type = {"Real": c_double, "Boolean": c_int}
+            self.step_args = (1,)                               # noSetFMUStatePriorToCurrentPoint
+        else:
+            self.get_call = {"Real": c_function("fmi3GetFloat64"), "Boolean": c_function("fmi3GetBoolean")}
+            self.set_call = {"Real": c_function("fmi3SetFloat64"), "Boolean": c_function("fmi3SetBoolean")}
+            self.value_type = {"Real": c_double, "Boolean": c_bool}
+            # eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
+            self.step_flags = (c_bool(False), c_bool(False), c_bool(False), c_double(0.0))
+            self.step_args = (c_bool(True),) + tuple(byref(f) for f in self.step_flags)
+        self.step_call = c_function(f"{self.prefix}DoStep")
         self.cost = 0.0
+
+    def kind(self, variable):
+        return KIND_OF_TYPE.get(self.vars[variable].type)
 
     def set_values(self, names, values):
         """Set named variables of any type (set-up: parameters and constants)."""
-        real = [(self.vars[n].valueReference, float(v)) for n, v in zip(names, values)
-                if self.vars[n].type == "Real"]
-        boolean = [(self.vars[n].valueReference, bool(v)) for n, v in zip(names, values)
-                   if self.vars[n].type == "Boolean"]
-        integer = [(self.vars[n].valueReference, int(v)) for n, v in zip(names, values)
-                   if self.vars[n].type in ("Integer", "Enumeration")]
-        if real:
-            self.fmu.setReal([r for r, _ in real], [v for _, v in real])
-        if boolean:
-            self.fmu.setBoolean([r for r, _ in boolean], [v for _, v in boolean])
-        if integer:
-            self.fmu.setInteger([r for r, _ in integer], [v for _, v in integer])
+        groups = {"Real": [], "Boolean": [], "Integer": []}
+        for n, v in zip(names, values):
+            kind = self.kind(n)
+            if kind is None:
+                raise ValueError(f"{self.name}.{n}: variables of type {self.vars[n].type} cannot be set")
+            convert = float if kind == "Real" else bool if kind == "Boolean" else int
+            groups[kind].append((self.vars[n].valueReference, convert(v)))
+        setters = ({"Real": self.fmu.setReal, "Boolean": self.fmu.setBoolean, "Integer": self.fmu.setInteger}
+                   if self.version == 2 else
+                   {"Real": self.fmu.setFloat64, "Boolean": self.fmu.setBoolean, "Integer": self.fmu.setInt32})
+        for kind, pairs in groups.items():
+            if pairs:
+                setters[kind]([r for r, _ in pairs], [v for _, v in pairs])
 
-    def flush_inputs(self):
-        """Set the inputs that changed since they were last set (at most one call per type)."""
-        for block in self.input_blocks:
-            block.flush()
-
-    def do_step(self, t, h):
-        if h != self._h.value:
-            self._h = c_double(h)
-        status = self._do_step(self.component, c_double(t), self._h, 1)
-        if status > 1:
-            raise FmiCallError("fmi2DoStep", status)
-
-
-class _InputBlock:
-    """The inputs of one type of one instance that the stepping loop drives.
-
-    Writers put values into ``pending`` (entries in the order of ``names``);
-    :meth:`flush` sends the entries that differ from what was last sent in
-    one ``fmi2SetReal`` / ``fmi2SetBoolean`` call. Entries never written
-    (``None``) are not sent: the FMU keeps its start value.
-    """
-
-    def __init__(self, inst, names, kind):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
-        self.names = list(names)
-        self.index = {n: j for j, n in enumerate(self.names)}
-        self.n = len(self.names)
-        self.vrs = [inst.vars[n].valueReference for n in self.names]
-        self.value_type = fmi2Real if kind == "Real" else fmi2Boolean
-        self.all_vrs = (fmi2ValueReference * self.n)(*self.vrs)
-        self.all_values = (self.value_type * self.n)()
-        self.some_vrs = (fmi2ValueReference * self.n)()      # the first k entries: the k that changed
-        self.some_values = (self.value_type * self.n)()
-        self.call_name = "fmi2SetReal" if kind == "Real" else "fmi2SetBoolean"
-        self.call = _c_function(inst, self.call_name)
-        self.component = inst.component
-        self.c_n = c_size_t(self.n)
-        self.pending = [None] * self.n
-        self.sent = [None] * self.n
-
-    def flush(self):
-        pending, sent = self.pending, self.sent
-        if pending == sent:
-            return
-        changed = [j for j in range(self.n) if pending[j] is not None and pending[j] != sent[j]]
-        if len(changed) == self.n:
-            self.all_values[:] = pending
-            status = self.call(self.component, self.all_vrs, self.c_n, self.all_values)
-        elif changed:
-            k = len(changed)
-            self.some_vrs[:k] = [self.vrs[j] for j in changed]
-            self.some_values[:k] = [pending[j] for j in changed]
-            status = self.call(self.component, self.some_vrs, c_size_t(k), self.some_values)
+    def enter_initialization_mode(self, start_time):
+        """(name of the FMI call, its result) for a failure message; FMI 2.0 sets up the experiment first."""
+        if self.version == 2:
+            self.fmu.setupExperiment(startTime=start_time)
+            self.fmu.enterInitializationMode()
         else:
-            status = 0
-        if status > 1:
-            raise FmiCallError(self.call_name, status)
-        self.sent = list(pending)
+            self.fmu.enterInitializationMode(startTime=start_time)
+
+    def loop_call(self, call, *args):
+        """A call of the stepping loop: (C function, arguments, name of the call, this instance)."""
+        f, name = call
+        return (f, (self.component,) + args, name, self)
+
+    def check_step_flags(self):
+        """FmiCallError when an FMI 3.0 step asked to terminate or returned early (the master cannot follow)."""
+        if self.version == 3:
+            _, terminate, early, last = self.step_flags
+            if terminate.value:
+                raise FmiCallError("fmi3DoStep", FMI_ERROR, "fmi3DoStep asked to terminate the simulation")
+            if early.value:
+                raise FmiCallError("fmi3DoStep", FMI_ERROR,
+                                   f"fmi3DoStep returned early at t = {last.value:.6g} s (this master does not "
+                                   "handle early return)")
 
 
-class _OutputBlock:
-    """Outputs of one type of one instance, read with one ``fmi2GetReal`` / ``fmi2GetBoolean`` call.
+class _OutputBuffer:
+    """The outputs of one type of one instance read at each point, into one buffer the set calls read from.
 
-    Every tuple of values read is also appended to ``log`` (the time series
-    is assembled from it after the run).
+    ``names`` is the order of the buffer: for each destination instance the
+    variables it takes from this one, in the order of its inputs (a variable
+    feeding two destinations is read twice), then the logged variables read
+    for nothing else. ``index`` gives the first position of each variable.
     """
 
-    def __init__(self, inst, names, kind):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Real, fmi2ValueReference
+    def __init__(self, inst, names, kind, rows):
+        self.inst = inst
+        self.kind = kind
         self.names = list(names)
-        self.index = {n: j for j, n in enumerate(self.names)}
+        self.index = {}
+        for j, n in enumerate(self.names):
+            self.index.setdefault(n, j)
         self.n = len(self.names)
-        self.vr = (fmi2ValueReference * self.n)(*[inst.vars[n].valueReference for n in self.names])
-        self.values = ((fmi2Real if kind == "Real" else fmi2Boolean) * self.n)()
-        self.call_name = "fmi2GetReal" if kind == "Real" else "fmi2GetBoolean"
-        self.call = _c_function(inst, self.call_name)
-        self.component = inst.component
-        self.c_n = c_size_t(self.n)
-        self.pushes = []        # (destination _InputBlock, first, stop, getter of the source values)
-        self.log = []
+        self.value_type = inst.value_type[kind]
+        self.values = (self.value_type * self.n)()
+        self.vrs = (c_uint * self.n)(*[inst.vars[n].valueReference for n in self.names])
+        self.get = inst.loop_call(inst.get_call[kind], self.vrs, *self._counts(inst, self.n), self.values)
+        self.row_bytes = self.n * sizeof(self.value_type)
+        self.log = (self.value_type * (self.n * rows))()          # row k: the values read at t_k
 
-    def read_and_push(self):
-        status = self.call(self.component, self.vr, self.c_n, self.values)
-        if status > 1:
-            raise FmiCallError(self.call_name, status)
-        values = tuple(self.values)         # a tuple of numbers: the garbage collector skips it
-        self.log.append(values)
-        for block, first, stop, pick in self.pushes:
-            block.pending[first:stop] = pick(values)
+    @staticmethod
+    def _counts(inst, n):
+        """The size arguments of a get/set call: nvr (FMI 2.0), nvr and nValues (FMI 3.0, scalars)."""
+        return (c_size_t(n),) if inst.version == 2 else (c_size_t(n), c_size_t(n))
+
+    def set_from(self, dst, dst_names, first):
+        """The set call of ``dst``'s inputs ``dst_names`` from this buffer's entries first.. (one per name)."""
+        m = len(dst_names)
+        vrs = (c_uint * m)(*[dst.vars[n].valueReference for n in dst_names])
+        values = byref(self.values, first * sizeof(self.value_type))
+        return dst.loop_call(dst.set_call[self.kind], vrs, *self._counts(dst, m), values)
+
+    def logged(self, rows):
+        """ndarray (rows, n) of the values read at the first ``rows`` points."""
+        dtype = np.float64 if self.kind == "Real" else (np.int32 if self.value_type is c_int else np.bool_)
+        data = np.frombuffer(self.log, dtype=dtype, count=rows * self.n)
+        return data.reshape(rows, self.n).astype(np.float64)
 
 
-def _picker(indices):
-    """values -> tuple of values[i] for i in indices (operator.itemgetter, always a tuple)."""
-    from operator import itemgetter
-    if len(indices) == 1:
-        i = indices[0]
-        return lambda values: (values[i],)
-    return itemgetter(*indices)
+class _SourceInputs:
+    """The inputs of one type of one instance that the master's sources drive, with their values at every point.
+
+    ``table`` holds row k, the values at t_k; ``changes`` the points at which a
+    row differs from the one before (and 0), where the set call is made.
+    """
+
+    def __init__(self, inst, kind, names, columns):
+        self.inst = inst
+        self.names = list(names)
+        n = len(self.names)
+        value_type = inst.value_type[kind]
+        table = np.column_stack([np.asarray(c, dtype=float) for c in columns])     # (rows, n)
+        changed = np.ones(len(table), dtype=bool)
+        changed[1:] = np.any(table[1:] != table[:-1], axis=1)
+        self.changes = set(np.flatnonzero(changed).tolist())
+        self.rows = [(value_type * n)(*(bool(v) if kind == "Boolean" else float(v) for v in row))
+                     if changed[k] else None for k, row in enumerate(table)]
+        self.values = (value_type * n)()
+        self.row_bytes = n * sizeof(value_type)
+        vrs = (c_uint * n)(*[inst.vars[v].valueReference for v in self.names])
+        self.set = inst.loop_call(inst.set_call[kind], vrs, *_OutputBuffer._counts(inst, n), self.values)
+
+    def load(self, k):
+        """Put the values of point k in the buffer the set call reads (only where they changed)."""
+        memmove(self.values, self.rows[k], self.row_bytes)
+
+
+def _call(entry):
+    """Make one loop call; FmiCallError when it returns Discard, Error or Fatal."""
+    f, args, name, inst = entry
+    status = f(*args)
+    if status > 1:
+        raise FmiCallError(name, status)
 
 
 class Master:
@@ -308,14 +358,17 @@ class Master:
     ----------
     wiring : harness.wiring.Wiring
     plan : harness.wiring.Plan (from check_wiring)
-    model_descriptions : dict, instance -> fmpy ModelDescription
+    model_descriptions : dict, instance -> fmpy ModelDescription (FMI 2.0 or 3.0)
     step_size : float, s
     n_steps : int
     start_time : float, s
-    sources : callable t -> dict {source name: value}, the master-computed inputs
+    sources : callable t -> dict {source name: value}, the master-computed inputs, or None
+    source_table : dict {source name: ndarray (n_steps + 1,)}, their values at the communication points
+        (instead of ``sources``: a vectorised evaluation is cheaper than one call per point)
     """
 
-    def __init__(self, wiring, plan, model_descriptions, step_size, n_steps, start_time=0.0, sources=None):
+    def __init__(self, wiring, plan, model_descriptions, step_size, n_steps, start_time=0.0, sources=None,
+                 source_table=None):
         self.wiring = wiring
         self.plan = plan
         self.mds = model_descriptions
@@ -323,8 +376,10 @@ class Master:
         self.n_steps = int(n_steps)
         self.t0 = float(start_time)
         self.sources = sources or (lambda t: {})
+        self.source_table = source_table
         self.messages = []
         self._callbacks = None
+        self._fmi3_loggers = []
         self.interrupted = False
 
     def _catch_sigint(self):
@@ -338,9 +393,11 @@ class Master:
         signal.signal(signal.SIGINT, note)
         return signal.SIG_DFL if old is None else old
 
-    # ------------------------------------------------------------------ logging callback
-    def _make_callbacks(self):
-        from ctypes import byref
+    # ------------------------------------------------------------------ logging callbacks
+    def fmi2_callbacks(self):
+        """The fmi2CallbackFunctions every FMI 2.0 instance of this run gets (made once)."""
+        if self._callbacks is not None:
+            return self._callbacks
         from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy import calloc, free
@@ -362,6 +419,15 @@ class Master:
         self._callbacks = cb
         return cb
 
+    def fmi3_logger(self, instance):
+        """The logMessage callback of the FMI 3.0 instance ``instance`` (FMI 3.0 messages carry no instance name)."""
+        def log_message(environment, status, category, message):
+            label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status
+            text = message.decode(errors="replace") if message else ""
+            self.messages.append((instance, label, text))
+        self._fmi3_loggers.append(log_message)
+        return log_message
+
     def last_message(self, instance):
         for inst, status, msg in reversed(self.messages):
             if inst == instance and status in ("error", "fatal", "discard", "warning"):
@@ -381,6 +447,23 @@ class Master:
         return " | ".join(found) if found else self.last_message(instance)
 
     # ------------------------------------------------------------------ run
+    def _source_columns(self, times):
+        """{source name: ndarray (n_points,)} of the master's sources at ``times``."""
+        names = sorted(set(self.wiring.sources.values()))
+        if self.source_table is not None:
+            table = {}
+            for name in names:
+                if name not in self.source_table:
+                    raise ValueError(f"source_table: no values for the source {name!r}")
+                column = np.asarray(self.source_table[name], dtype=float)
+                if column.shape != times.shape:
+                    raise ValueError(f"source_table[{name!r}]: {column.shape[0] if column.ndim else 0} values, "
+                                     f"expected one per communication point ({times.shape[0]})")
+                table[name] = column
+            return table
+        rows = [self.sources(float(t)) for t in times]
+        return {name: np.array([row[name] for row in rows], dtype=float) for name in names}
+
     def run(self, unzip_dirs, progress=None):
         """Co-simulate; returns a Result (``failure`` set when it stopped early).
 
@@ -390,7 +473,6 @@ class Master:
         progress : design.common.progress.ProgressBar or None
         """
         t_setup = time.perf_counter()
-        cb = self._make_callbacks()
         times = self.t0 + self.h * np.arange(self.n_steps + 1)
         rows = 0
         failure = None
@@ -403,12 +485,14 @@ class Master:
         t = self.t0
         mark = 0                    # index of the first message of the current communication point
         status = "completed"
-        worst = {}                  # instance -> fmi2Status of a failed call (error, fatal)
+        worst = {}                  # instance -> status of a failed call (error, fatal)
+        buffers = []
+        sampled = 0
         old_sigint = self._catch_sigint()
         try:
             for name in self.plan.order:
                 current = name
-                instances[name] = _Instance(name, self.wiring.fmus[name], self.mds[name], unzip_dirs[name], cb)
+                instances[name] = _Instance(name, self.wiring.fmus[name], self.mds[name], unzip_dirs[name], self)
             stage = "set parameters"
             for name, inst in instances.items():
                 current = name
@@ -416,37 +500,39 @@ class Master:
                 consts = [(p.variable, v) for p, v in self.wiring.constants.items() if p.instance == name]
                 if params or consts:
                     inst.set_values([n for n, _ in params + consts], [v for _, v in params + consts])
-            for stage_name, call in (("fmi2SetupExperiment", lambda f: f.setupExperiment(startTime=self.t0)),
-                                     ("fmi2EnterInitializationMode", lambda f: f.enterInitializationMode())):
-                stage = stage_name
-                for name, inst in instances.items():
-                    current = name
-                    call(inst.fmu)
+            for name, inst in instances.items():
+                current = name
+                stage = "fmi2SetupExperiment" if inst.version == 2 else "fmi3EnterInitializationMode"
+                inst.enter_initialization_mode(self.t0)
+                if inst.version == 2:
+                    stage = "fmi2EnterInitializationMode"
             stage = "plan"
             current = None
-            source_inputs = self._build_blocks(instances)
+            source_blocks, point_calls, buffers = self._build_calls(instances, times)
+            source_at = {}                  # point -> the source blocks whose values change there
+            for block in source_blocks:
+                for k in block.changes:
+                    source_at.setdefault(k, []).append(block)
             order = [instances[name] for name in self.plan.order]
+            steps = [inst.loop_call(inst.step_call, None, None, *inst.step_args) for inst in order]
+            step_calls = [(f, args[0], args[3:], name, inst) for f, args, name, inst in steps]
+            fmi3 = [inst for inst in order if inst.version == 3]
+            logs = [(b.log, b.row_bytes, b.values) for b in buffers]
             # initialisation mode: every connected input gets its value at t_0, in dependency order
             stage = "initialisation mode"
-            src = self.sources(self.t0)
-            for block, j, source_name in source_inputs:
-                block.pending[j] = src[source_name]
+            for block in source_at.get(0, ()):
+                current = block.inst.name
+                block.load(0)
+                _call(block.set)
+            for entry in point_calls:
+                current = entry[3].name
+                _call(entry)
+            stage = "exitInitializationMode"
             for inst in order:
                 current = inst.name
-                inst.flush_inputs()
-                for reader in inst.readers:
-                    reader.read_and_push()
-            for inst in order:              # inputs from instances later in the order
-                current = inst.name
-                inst.flush_inputs()
-            for inst in order:
-                for reader in inst.readers:
-                    reader.log.clear()      # the time series starts with the first communication point
-            stage = "fmi2ExitInitializationMode"
-            for inst in order:
-                current = inst.name
+                stage = f"{inst.prefix}ExitInitializationMode"
                 inst.fmu.exitInitializationMode()
-            h, n_steps, sources = self.h, self.n_steps, self.sources
+            h, n_steps = c_double(self.h), self.n_steps
             clock = time.perf_counter
             setup_time = clock() - t_setup
             # What exists now is not garbage: the collections the loop triggers skip it
@@ -457,37 +543,70 @@ class Master:
                 gc.freeze()
             if self.interrupted:
                 raise Interrupted()
+            messages = self.messages
+            update_every = 64
             cpu_loop = time.process_time()
             t_loop = clock()
-            messages = self.messages
             for k in range(n_steps + 1):
                 t = float(times[k])
                 stage = "communication point"
                 mark = len(messages)
-                src = sources(t)
-                for block, j, source_name in source_inputs:
-                    block.pending[j] = src[source_name]
-                for inst in order:
-                    current = inst.name
-                    c0 = clock()
-                    inst.flush_inputs()
-                    for reader in inst.readers:
-                        reader.read_and_push()
-                    inst.cost += clock() - c0
+                changed = source_at.get(k)
+                if changed is not None:
+                    for block in changed:
+                        block.load(k)
+                        f, args, name, inst = block.set
+                        code = f(*args)
+                        if code > 1:
+                            current = inst.name
+                            raise FmiCallError(name, code)
+                timed = k % COST_SAMPLE == 0
+                if timed:
+                    sampled += 1
+                    for f, args, name, inst in point_calls:
+                        c0 = clock()
+                        code = f(*args)
+                        inst.cost += clock() - c0
+                        if code > 1:
+                            current = inst.name
+                            raise FmiCallError(name, code)
+                else:
+                    for f, args, name, inst in point_calls:
+                        code = f(*args)
+                        if code > 1:
+                            current = inst.name
+                            raise FmiCallError(name, code)
+                offset = k
+                for log, row_bytes, values in logs:
+                    memmove(byref(log, offset * row_bytes), values, row_bytes)
                 rows = k + 1
                 if k == n_steps:
                     break
-                stage = "fmi2DoStep"
-                for inst in order:
+                stage = "doStep"
+                ct = c_double(t)
+                if timed:
+                    for f, component, rest, name, inst in step_calls:
+                        c0 = clock()
+                        code = f(component, ct, h, *rest)
+                        inst.cost += clock() - c0
+                        if code > 1:
+                            current = inst.name
+                            raise FmiCallError(name, code)
+                else:
+                    for f, component, rest, name, inst in step_calls:
+                        code = f(component, ct, h, *rest)
+                        if code > 1:
+                            current = inst.name
+                            raise FmiCallError(name, code)
+                for inst in fmi3:
                     current = inst.name
-                    c0 = clock()
-                    inst.flush_inputs()
-                    inst.do_step(t, h)
-                    inst.cost += clock() - c0
-                if progress is not None:
-                    progress.update()
+                    inst.check_step_flags()
+                if progress is not None and (k + 1) % update_every == 0:
+                    progress.update(update_every)
                 if self.interrupted:
                     raise Interrupted()
+            if progress is not None and n_steps % update_every:
+                progress.update(n_steps % update_every)
             wall = clock() - t_loop
             cpu = time.process_time() - cpu_loop
         except Exception as err:   # an FMU call failed or SIGINT came: keep what was logged, say why
@@ -502,8 +621,10 @@ class Master:
                 status = "failed"
                 if isinstance(err, FmiCallError):
                     stage = err.call
+                elif stage == "doStep" and current in instances:
+                    stage = f"{instances[current].prefix}DoStep"
                 code = getattr(err, "status", None)         # FmiCallError and fmpy's FMICallException
-                if current and code in (FMI2_ERROR, FMI2_FATAL):
+                if current and code in (FMI_ERROR, FMI_FATAL):
                     worst[current] = code
                 msg = self.failure_messages(current, mark if t_loop is not None else 0) if current else None
                 detail = msg or f"{type(err).__name__}: {err}"
@@ -515,26 +636,26 @@ class Master:
             closing = self._close(instances, worst)
             if old_sigint is not None:
                 signal.signal(signal.SIGINT, old_sigint)
-            self._callbacks = None          # the logger closure refers to this master: no cycle outlives the run
+            self._callbacks = None          # the logger closures refer to this master: no cycle outlives the run
+            self._fmi3_loggers = []
         if status == "completed" and self.interrupted:      # SIGINT during the clean-up of a finished run
             status, failure = "interrupted", f"interrupted (SIGINT) at t = {t:.6g} s"
-        steps = max(rows - 1, 1)
-        cost = {name: inst.cost / steps for name, inst in instances.items()}
-        columns, data = self._time_series(instances, rows)
+        cost = {name: inst.cost / max(sampled, 1) for name, inst in instances.items()}
+        columns, data = self._time_series(buffers, rows)
         return Result(time=times[:rows], columns=columns, data=data, failure=failure, wall_time=wall,
                       cpu_time=cpu, setup_time=setup_time, step_cost=cost, messages=list(self.messages),
                       status=status, closing=closing)
 
     @staticmethod
     def _close(instances, worst):
-        """End every instance as FMI 2.0 allows after its last status; returns {instance: what was done}."""
+        """End every instance as the FMI standard allows after its last status; returns {instance: what was done}."""
         closing = {}
         for name, inst in instances.items():
             code = worst.get(name)
-            if code == FMI2_FATAL:          # no further call of any kind reaches this FMU
-                closing[name] = "no call after fmi2Fatal"
+            if code == FMI_FATAL:           # no further call of any kind reaches this FMU
+                closing[name] = f"no call after {inst.prefix}Fatal"
                 continue
-            if code != FMI2_ERROR:
+            if code != FMI_ERROR:
                 try:
                     inst.fmu.terminate()
                 except Exception:
@@ -543,78 +664,82 @@ class Master:
                 inst.fmu.freeInstance()
             except Exception:
                 pass
-            closing[name] = "freed (after fmi2Error)" if code == FMI2_ERROR else "terminated and freed"
+            closing[name] = f"freed (after {inst.prefix}Error)" if code == FMI_ERROR else "terminated and freed"
         return closing
 
-    def _build_blocks(self, instances):
-        """Create every instance's input and output blocks and the pushes between them.
+    def _build_calls(self, instances, times):
+        """The calls of a communication point, made once.
 
         Returns
         -------
-        list of (_InputBlock, index, source name): the inputs the master's sources drive
+        source_blocks : list of _SourceInputs, the inputs the master's sources drive
+        point_calls : list of (C function, arguments, call name, _Instance), in order: each instance's
+            get calls (plan order), each followed by the set calls of the inputs its outputs drive
+        buffers : list of _OutputBuffer, every output buffer read at each point
         """
         w = self.wiring
         kinds = ("Real", "Boolean")
-        # inputs per destination and type: sources first, then connections grouped by source instance
+        rows = len(times)
+        for c in w.connections:
+            for port in (c.src, c.dst):
+                if instances[port.instance].kind(port.variable) not in kinds:
+                    raise ValueError(f"{port}: only Real and Boolean signals can be connected")
+        for port in w.sources:
+            if instances[port.instance].kind(port.variable) not in kinds:
+                raise ValueError(f"{port}: only Real and Boolean signals can be driven by the master")
+        for _, port in w.logs:
+            if port.instance in instances and instances[port.instance].kind(port.variable) not in kinds:
+                raise ValueError(f"{port}: only Real and Boolean signals can be logged")
+        # the master's sources, per destination instance and kind
+        columns = self._source_columns(times)
+        source_blocks = []
         for name in self.plan.order:
             inst = instances[name]
             for kind in kinds:
-                names = [p.variable for p in w.sources if p.instance == name and inst.vars[p.variable].type == kind]
-                for src in self.plan.order:
-                    names += [c.dst.variable for c in w.connections if c.dst.instance == name and c.src.instance == src
-                              and inst.vars[c.dst.variable].type == kind]
-                bad = [p.variable for p in w.sources if p.instance == name and inst.vars[p.variable].type not in kinds]
-                bad += [c.dst.variable for c in w.connections if c.dst.instance == name
-                        and inst.vars[c.dst.variable].type not in kinds]
-                if bad:
-                    raise ValueError(f"{name}.{bad[0]}: only Real and Boolean signals can be connected")
-                block = _InputBlock(inst, names, kind) if names else None
-                if kind == "Real":
-                    inst.real_inputs = block
-                else:
-                    inst.bool_inputs = block
-            inst.input_blocks = tuple(b for b in (inst.real_inputs, inst.bool_inputs) if b is not None)
-        # outputs read at each point: connected or logged
+                ports = [(p, s) for p, s in w.sources.items() if p.instance == name and inst.kind(p.variable) == kind]
+                if ports:
+                    source_blocks.append(_SourceInputs(inst, kind, [p.variable for p, _ in ports],
+                                                       [columns[s] for _, s in ports]))
+        # outputs read at each point: per destination the connected ones (contiguous), then the logged ones
+        point_calls, buffers = [], []
         for name in self.plan.order:
             inst = instances[name]
-            read = [c.src.variable for c in w.connections if c.src.instance == name]
-            read += [port.variable for _, port in w.logs if port.instance == name]
-            read = list(dict.fromkeys(read))
-            other = [v for v in read if inst.vars[v].type not in kinds]
-            if other:
-                raise ValueError(f"{name}.{other[0]}: only Real and Boolean signals can be connected or logged")
-            inst.readers = []
             for kind in kinds:
-                names = [v for v in read if inst.vars[v].type == kind]
+                pairs = []                  # (destination, [(source variable, destination variable)])
+                for dst in self.plan.order:
+                    conns = [(c.src.variable, c.dst.variable) for c in w.connections
+                             if c.src.instance == name and c.dst.instance == dst and inst.kind(c.src.variable) == kind]
+                    if conns:
+                        pairs.append((instances[dst], conns))
+                names = [s for _, conns in pairs for s, _ in conns]
+                logged = [p.variable for _, p in w.logs if p.instance == name and inst.kind(p.variable) == kind]
+                names += [v for v in dict.fromkeys(logged) if v not in names]
                 if not names:
                     continue
-                reader = _OutputBlock(inst, names, kind)
-                for dst in self.plan.order:
-                    block = instances[dst].real_inputs if kind == "Real" else instances[dst].bool_inputs
-                    conns = [c for c in w.connections if c.src.instance == name and c.dst.instance == dst
-                             and instances[dst].vars[c.dst.variable].type == kind]
-                    if conns:
-                        first = block.index[conns[0].dst.variable]
-                        reader.pushes.append((block, first, first + len(conns),
-                                              _picker([reader.index[c.src.variable] for c in conns])))
-                inst.readers.append(reader)
-        sources = []
-        for port, source_name in w.sources.items():
-            inst = instances[port.instance]
-            block = inst.real_inputs if inst.vars[port.variable].type == "Real" else inst.bool_inputs
-            sources.append((block, block.index[port.variable], source_name))
-        return sources
+                buffer = _OutputBuffer(inst, names, kind, rows)
+                buffers.append(buffer)
+                point_calls.append(buffer.get)
+                first = 0
+                for dst, conns in pairs:
+                    point_calls.append(buffer.set_from(dst, [d for _, d in conns], first))
+                    first += len(conns)
+        return source_blocks, point_calls, buffers
 
-    def _time_series(self, instances, rows):
+    def _time_series(self, buffers, rows):
         """(columns, data (rows, n_columns)) of the logged signals from the outputs read at each point."""
         columns = [c for c, _ in self.wiring.logs]
         data = np.full((rows, len(columns)), np.nan)
+        if not rows:
+            return columns, data
+        logged = {}
+        for b in buffers:
+            block = b.logged(rows)
+            for variable, j in b.index.items():
+                logged.setdefault((b.inst.name, variable), block[:, j])
         for col, (_, port) in enumerate(self.wiring.logs):
-            inst = instances.get(port.instance)
-            for reader in (inst.readers if inst is not None else []):
-                if port.variable in reader.index and rows:
-                    j = reader.index[port.variable]
-                    data[:, col] = [values[j] for values in reader.log[:rows]]
+            values = logged.get((port.instance, port.variable))
+            if values is not None:
+                data[:, col] = values
         return columns, data
 
 

@@ -18,6 +18,8 @@ import shutil
 import sys
 import tempfile
 
+import numpy as np
+
 from harness.closed_loop import FMU_FILES, closed_loop_wiring, fdi_key, trim_references
 from harness.master import Master
 from harness.metrics import detection_metrics
@@ -162,6 +164,17 @@ def reference_function(scenario, trim_outputs):
             values[name] = scenario.reference(signal, base[name], t)
         return values
     return sources
+
+
+def reference_table(scenario, trim_outputs, times):
+    """{"<signal>_ref": ndarray (n,)}: :func:`reference_function` at every time of ``times`` (s), vectorised."""
+    base = trim_references(trim_outputs)
+    commanded = (("speed_ref", "speed"), ("gamma_ref", "gamma"), ("heading_ref", "heading"), ("roll_ref", "roll"))
+    times = np.asarray(times, dtype=float)
+    table = {name: np.full(times.shape, value, dtype=float) for name, value in base.items()}
+    for name, signal in commanded:
+        table[name] = scenario.references(signal, base[name], times)
+    return table
 
 
 def default_fmu_dir(aircraft):
@@ -405,8 +418,9 @@ def run_scenario(scenario, out_dir, fmu_dir=None, progress=True, build_missing=T
         os.makedirs(out_dir, exist_ok=True)
         clear_results(out_dir)
     unzip = {inst: extract_once(wiring.fmus[inst]) for inst in wiring.fmus}
+    times = scenario.step_size * np.arange(scenario.n_steps + 1)
     master = Master(wiring, plan, mds, scenario.step_size, scenario.n_steps, 0.0,
-                    reference_function(scenario, trim_outputs))
+                    source_table=reference_table(scenario, trim_outputs, times))
     bar = ProgressBar(scenario.n_steps, f"co-simulating {scenario.name}", stream=log if progress else None)
     with bar:
         result = master.run(unzip, progress=bar)

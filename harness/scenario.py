@@ -55,6 +55,8 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from models.faults import CHANNELS, FAULT_KINDS, FaultError, TimedFault
 from models.sensors import FIELDS as SENSOR_FIELDS, NOMINAL_NOISE_STD, SENSED
 from models.turbulence import LEVELS as TURBULENCE_LEVELS
@@ -101,6 +103,15 @@ class CommandSpec:
             return self.amplitude
         phase = ((t - self.start) % self.period) / self.period     # as design.closed_loop.simulation.Scenario
         return self.amplitude if phase < 0.5 else -self.amplitude
+
+    def values(self, times):
+        """Offsets from trim at the times ``times`` (ndarray (n,), s), equal to :meth:`value` at each."""
+        times = np.asarray(times, dtype=float)
+        on = (self.start <= times) & (times < self.stop)
+        if self.shape == "step":
+            return np.where(on, self.amplitude, 0.0)
+        phase = np.remainder(times - self.start, self.period) / self.period
+        return np.where(on, np.where(phase < 0.5, self.amplitude, -self.amplitude), 0.0)
 
 
 @dataclass
@@ -158,6 +169,14 @@ class Scenario:
     def reference(self, signal, trim_value, t):
         """Reference of ``signal`` at time t: trim value plus every command on it."""
         return trim_value + sum(c.value(t) for c in self.commands if c.signal == signal)
+
+    def references(self, signal, trim_value, times):
+        """:meth:`reference` at every time of ``times`` (ndarray (n,), s) -> ndarray (n,)."""
+        total = 0
+        for c in self.commands:
+            if c.signal == signal:
+                total = total + c.values(times)
+        return trim_value + total + np.zeros(np.shape(times))
 
 
 TOP_KEYS = {"name", "description", "aircraft", "stop_time", "step_size", "controller", "lateral_controller", "substeps",

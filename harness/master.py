@@ -292,21 +292,22 @@ class _OutputBuffer:
         self.value_type = inst.value_type[kind]
         self.values = (self.value_type * self.n)()
         self.vrs = (c_uint * self.n)(*[inst.vars[n].valueReference for n in self.names])
-        self.get = inst.loop_call(inst.get_call[kind], self.vrs, *self._counts(inst, self.n), self.values)
+        self.get = inst.loop_call(inst.get_call[kind], *self.value_args(inst, self.vrs, self.n, self.values))
         self.row_bytes = self.n * sizeof(self.value_type)
         self.log = (self.value_type * (self.n * rows))()          # row k: the values read at t_k
 
     @staticmethod
-    def _counts(inst, n):
-        """The size arguments of a get/set call: nvr (FMI 2.0), nvr and nValues (FMI 3.0, scalars)."""
-        return (c_size_t(n),) if inst.version == 2 else (c_size_t(n), c_size_t(n))
+    def value_args(inst, vrs, n, values):
+        """The arguments of a get/set call after the instance: (vrs, nvr, values), and nValues in FMI 3.0
+        (= nvr, every variable a scalar)."""
+        return (vrs, c_size_t(n), values) if inst.version == 2 else (vrs, c_size_t(n), values, c_size_t(n))
 
     def set_from(self, dst, dst_names, first):
         """The set call of ``dst``'s inputs ``dst_names`` from this buffer's entries first.. (one per name)."""
         m = len(dst_names)
         vrs = (c_uint * m)(*[dst.vars[n].valueReference for n in dst_names])
         values = byref(self.values, first * sizeof(self.value_type))
-        return dst.loop_call(dst.set_call[self.kind], vrs, *self._counts(dst, m), values)
+        return dst.loop_call(dst.set_call[self.kind], *self.value_args(dst, vrs, m, values))
 
     def logged(self, rows):
         """ndarray (rows, n) of the values read at the first ``rows`` points."""
@@ -336,7 +337,7 @@ class _SourceInputs:
         self.values = (value_type * n)()
         self.row_bytes = n * sizeof(value_type)
         vrs = (c_uint * n)(*[inst.vars[v].valueReference for v in self.names])
-        self.set = inst.loop_call(inst.set_call[kind], vrs, *_OutputBuffer._counts(inst, n), self.values)
+        self.set = inst.loop_call(inst.set_call[kind], *_OutputBuffer.value_args(inst, vrs, n, self.values))
 
     def load(self, k):
         """Put the values of point k in the buffer the set call reads (only where they changed)."""

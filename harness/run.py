@@ -202,8 +202,7 @@ INSTANCE_OF = {"aircraft": "aircraft", "faults": "faults", "hinf": "controller",
 
 
 def _native_build(fmu_dir):
-    """The build manifest of a folder of native FMUs (None for pythonfmu FMUs or no manifest);
-    ScenarioError for native FMI 3.0 FMUs (the harness master drives FMI 2.0)."""
+    """The build manifest of a folder of native FMUs (None for pythonfmu FMUs or no manifest)."""
     try:
         with open(os.path.join(fmu_dir, "build_manifest.json")) as fh:
             manifest = json.load(fh)
@@ -211,9 +210,6 @@ def _native_build(fmu_dir):
         return None
     if manifest.get("backend") != "native":
         return None
-    if manifest.get("fmi_version", 2) != 2:
-        raise ScenarioError(f"fmus: {fmu_dir} holds FMI {manifest['fmi_version']}.0 FMUs; the harness master "
-                            "drives FMI 2.0 (build them with python -m fmus build --backend native --fmi-version 2)")
     return manifest
 
 

@@ -26,7 +26,9 @@ from fmus.packaging import ZIP_DATE
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+#: SSP 1.0 connector type of each FMI 2.0 and FMI 3.0 variable type the FMUs use
+SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+             "Float64": "Real", "Int32": "Integer"}
 #: SI base-unit exponents of the units the FMUs use
 BASE_UNITS = {"s": {"s": 1}, "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1},
               "N": {"kg": 1, "m": 1, "s": -2}, "1": {}}

@@ -403,9 +403,11 @@ class Master:
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy import calloc, free
 
+        messages = self.messages        # not self: fmpy's proxy keeps this logger alive after the run (below)
+
         def logger(component, instance_name, status, category, message):
             label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status
-            self.messages.append((instance_name.decode(errors="replace"), label, message.decode(errors="replace")))
+            messages.append((instance_name.decode(errors="replace"), label, message.decode(errors="replace")))
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -422,10 +424,12 @@ class Master:
 
     def fmi3_logger(self, instance):
         """The logMessage callback of the FMI 3.0 instance ``instance`` (FMI 3.0 messages carry no instance name)."""
+        messages = self.messages
+
         def log_message(environment, status, category, message):
             label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status
             text = message.decode(errors="replace") if message else ""
-            self.messages.append((instance, label, text))
+            messages.append((instance, label, text))
         self._fmi3_loggers.append(log_message)
         return log_message
 

@@ -32,7 +32,7 @@ def test_a_finished_run_leaves_no_master_object_alive(fmu_dir, tmp_path):
     from harness import master
     from harness.run import run_scenario
     from harness.scenario import parse_scenario
-    types = (master.Master, master._Instance, master._InputBlock, master._OutputBlock, master.Result)
+    types = (master.Master, master._Instance, master._SourceInputs, master._OutputBuffer, master.Result)
     before = len(_alive(types))
     for k in range(3):
         run_scenario(parse_scenario(_short_nominal(2.0), f"leak{k}"), str(tmp_path / str(k)), fmu_dir=fmu_dir,

@@ -30,7 +30,11 @@ the wind. The aerodynamic forces and moments are evaluated at the velocity
 relative to the gusting air, body velocity minus gust (airspeed, angle of
 attack and sideslip from it), and at the body rates minus the gust rates.
 ``wind=None`` is the no-wind model, computed exactly as without the argument;
-so are the forces and moments of a wind without gust.
+so are the forces and moments of a wind without gust. An aerodynamic model
+whose coefficients depend on the flight condition (``state_coefficients``,
+the 747's derivative tables over Mach and altitude) is evaluated in a gust
+at the air-relative state: airspeed, angle of attack, sideslip and rates
+relative to the gusting air, so its Mach is that of the relative airspeed.
 """
 import cmath
 import math
@@ -69,7 +73,8 @@ class RigidBodyModel:
     def __init__(self, data, aero=None):
         self.data = data
         self.aero = aero if aero is not None else _build_aero(data)
-        if hasattr(self.aero, "state_coefficients"):
+        self._state_aero = hasattr(self.aero, "state_coefficients")
+        if self._state_aero:
             # Coefficients that depend on the flight condition (Mach, altitude), not on alpha alone.
             self.coefficients = self.aero.state_coefficients
         if hasattr(self.aero, "coefficients"):
@@ -139,6 +144,11 @@ class RigidBodyModel:
         Va = math.sqrt(ua * ua + va * va + wa * wa)
         if not Va > 0.0:
             raise ValueError(f"wind: the gust {list(wind[:3])} m/s cancels the airspeed")
+        if self._state_aero:
+            # coefficients of the flight condition (Mach, altitude): the same model at the air-relative state
+            relative = list(x)
+            relative[:6] = [Va, math.atan2(wa, ua), math.asin(va / Va), p - wind[3], q - wind[4], r - wind[5]]
+            return self.aero.state_coefficients(relative, u)
         rho = density(x[9])
         k = 0.5 / Va
         z = [1.0, math.asin(va / Va), (p - wind[3]) * self.b * k, (q - wind[4]) * self.cbar * k,

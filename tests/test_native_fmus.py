@@ -286,13 +286,18 @@ def test_invalid_effectiveness_refuses_the_step_naming_the_input():
         f.close()
 
 
-def test_native_aircraft_in_wind_equals_the_pythonfmu_aircraft():
+@pytest.mark.parametrize("aircraft,gust_scale", [("faser", 1.0), ("b747", 4.0)])
+def test_native_aircraft_in_wind_equals_the_pythonfmu_aircraft(aircraft, gust_scale):
     """Wind inputs: a gust (body u, v, w and p, q, r, varying every step) and a steady wind, then calm air
     again; every state of the native aircraft equals the pythonfmu aircraft's to 1e-12 relative; a steady
-    gust changes the air-relative state."""
-    from models.plant import STATE_NAMES
+    gust changes the air-relative state. The 747: its derivative tables at the air-relative state (Mach
+    from the relative airspeed), gusts four times FASER's."""
+    from models.aircraft_data import load_aircraft
+    from models.plant import AircraftPlant
     from models.rigid_body import WIND_NAMES
-    paths = [os.path.join(built_fmus(), "AircraftFmu.fmu"), os.path.join(built_native_fmus(2), "AircraftFmu.fmu")]
+    STATE_NAMES = AircraftPlant(load_aircraft(aircraft)).state_names
+    paths = [os.path.join(built_fmus(aircraft), "AircraftFmu.fmu"),
+             os.path.join(built_native_fmus(2, aircraft), "AircraftFmu.fmu")]
     fmus = [SingleFmu(p, f"wind{i}") for i, p in enumerate(paths)]
     runs = [[], []]
     try:
@@ -300,8 +305,9 @@ def test_native_aircraft_in_wind_equals_the_pythonfmu_aircraft():
             f.initialize()
         for k in range(300):
             t = 0.01 * k
-            gust = [1.5 * math.sin(2.1 * t), 0.7 * math.cos(1.3 * t), -1.1 * math.sin(0.9 * t + 0.4),
-                    0.02 * math.sin(3.0 * t), -0.03 * math.cos(2.0 * t), 0.01 * math.sin(t)] if k < 200 else [0.0] * 6
+            gust = [gust_scale * g for g in (
+                1.5 * math.sin(2.1 * t), 0.7 * math.cos(1.3 * t), -1.1 * math.sin(0.9 * t + 0.4),
+                0.02 * math.sin(3.0 * t), -0.03 * math.cos(2.0 * t), 0.01 * math.sin(t))] if k < 200 else [0.0] * 6
             wind = dict(zip(WIND_NAMES, gust + ([3.0, -2.0, 0.5] if k < 250 else [0.0] * 3)))
             for f, run in zip(fmus, runs):
                 f.set(**{f"wind.{n}": v for n, v in wind.items()})

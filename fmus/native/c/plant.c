@@ -410,6 +410,15 @@ static double gust_coefficients_qbar(const PlantData *d, const double *x, const 
     wa = V * sin(alpha) * cb - wind[2];
     Va = sqrt(ua * ua + va * va + wa * wa);
     if (!(Va > 0.0)) return NAN;
+    if (d->aero_kind == AERO_DERIVATIVE_TABLE) {
+        /* coefficients of the flight condition (Mach, altitude): the same model at the air-relative state */
+        double xr[10];
+        int i;
+        for (i = 6; i < 10; i++) xr[i] = x[i];
+        xr[0] = Va; xr[1] = atan2(wa, ua); xr[2] = asin(va / Va);
+        xr[3] = p - wind[3]; xr[4] = q - wind[4]; xr[5] = r - wind[5];
+        return deriv_coefficients_qbar(d, xr, u, C);
+    }
     rho = atm_density(x[9]);
     k = 0.5 / Va;
     z[0] = 1.0; z[1] = asin(va / Va); z[2] = (p - wind[3]) * d->b * k; z[3] = (q - wind[4]) * d->cbar * k;
@@ -430,7 +439,6 @@ int rigid_body_rates(const PlantData *d, const double *x, const double u[7], con
                           || wind[5] != 0.0)) {
         qbar = coefficients_qbar(d, x, u, C);         /* no gust */
     } else {
-        if (d->aero_kind != AERO_ALPHA_TABLES) return 2;  /* the Python model has no gust path for it either */
         qbar = gust_coefficients_qbar(d, x, u, wind, C);
         if (isnan(qbar)) return 1;
     }
@@ -574,14 +582,9 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
         if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k3);
         for (i = 0; i < 19; i++) y[i] = x[i] + h * k3[i];
         if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k4);
-        if (bad == 1) {
+        if (bad) {
             snprintf(err, nerr, "wind: the gust [%.17g, %.17g, %.17g] m/s cancels the airspeed", wind[0], wind[1],
                      wind[2]);
-            return 1;
-        }
-        if (bad) {
-            snprintf(err, nerr, "wind: the gust inputs need the control-affine alpha-table aerodynamics; this "
-                     "aircraft's derivative-table model takes steady wind only");
             return 1;
         }
         for (i = 0; i < 19; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);

@@ -20,7 +20,7 @@ Format (SI units; every key is checked, an unknown one is an error)::
     shape = "square"               # "step": amplitude for start <= t < stop;
                                    # "square": +amplitude / -amplitude alternating every period / 2
     start = 25.0                   # s
-    stop = 100.0                   # s, > start
+    stop = 100.0                   # s, > start (optional: never, the command holds to the end)
     amplitude = 0.05               # rad or m/s
     period = 20.0                  # s, square only (default 20)
     [[fault]]                      # zero to four (the fault injector's slots)
@@ -310,7 +310,7 @@ def parse_scenario(raw, default_name="scenario"):
         signal = _choice(c, "signal", COMMAND_SIGNALS, where)
         shape = _choice(c, "shape", COMMAND_SHAPES, where)
         start = _number(c, "start", where, minimum=0.0)
-        stop = _number(c, "stop", where)
+        stop = _number(c, "stop", where, default=math.inf)
         if not stop > start:
             raise ScenarioError(f"{where}stop: {stop:g} s must be after start {start:g} s")
         amplitude = _number(c, "amplitude", where)

@@ -147,6 +147,30 @@ def test_wiring_check_names_the_unconnected_or_mismatched_port(fmu_dir):
         check_wiring(w5, mds)
 
 
+def test_a_command_without_stop_holds_to_the_end_and_the_vectorised_references_equal_the_scalar_ones():
+    """stop is optional for a command (as for a fault): never. The master's reference table (evaluated over
+    the whole grid) equals the scenario's reference at each point, square commands included."""
+    import numpy as np
+    from harness.run import reference_function, reference_table, trim_scenario
+    from harness.scenario import parse_scenario
+    sc = parse_scenario({"name": "hold", "aircraft": "faser", "stop_time": 60.0, "step_size": 0.01,
+                         "trim": {"speed": 25.0, "altitude": 100.0},
+                         "command": [{"signal": "gamma", "shape": "step", "start": 10.0, "amplitude": 0.02},
+                                     {"signal": "speed", "shape": "square", "start": 5.0, "stop": 50.0,
+                                      "amplitude": 1.0, "period": 7.0}]})
+    assert sc.commands[0].stop == float("inf")
+    trim_outputs = trim_scenario(sc)[4]
+    times = sc.step_size * np.arange(sc.n_steps + 1)
+    table = reference_table(sc, trim_outputs, times)
+    scalar = reference_function(sc, trim_outputs)
+    for k in range(0, len(times), 7):
+        row = scalar(float(times[k]))
+        assert all(table[name][k] == row[name] for name in row), times[k]
+    assert table["gamma_ref"][-1] == pytest.approx(trim_outputs["gamma"] + 0.02, abs=1e-15)
+    assert table["speed_ref"][-1] == trim_outputs["V"]           # the square command stopped at 50 s
+    assert table["speed_ref"][int(round(6.0 / sc.step_size))] == trim_outputs["V"] + 1.0
+
+
 # ---------------------------------------------------------------------- the library through the FMUs
 def test_scenario_library_files_parse():
     from harness.scenario import load_scenario

@@ -6,9 +6,13 @@
  * folder, model identifier, guid), the parameters and constants, the inputs the master's sources drive with
  * one row of source values per communication point, the connections (output -> input, by value reference
  * and type), the evaluation order. The algorithm is harness/master.py's: set-up and initialisation mode
- * with every connected input set in dependency order, then at each point t_k the sources are set, each
- * instance in order gets its inputs and its outputs are read, and every FMU, given the inputs that came from
- * instances later in the order, steps t_k -> t_k + h (Jacobi).
+ * with every connected input set in dependency order, then at each point t_k each instance in order gets
+ * its inputs (connections and sources) and its outputs are read, and every FMU, given the inputs that came
+ * from instances later in the order, steps t_k -> t_k + h (Jacobi). As in the harness, the inputs of one
+ * type of one instance go in one fmi2SetReal / fmi2SetBoolean call with the entries that changed since
+ * they were last sent, and the connected outputs of one type of one instance come in one fmi2GetReal /
+ * fmi2GetBoolean call: per communication step, at most two set calls, two get calls and one doStep per
+ * instance.
  * Prints the wall and processor time of the stepping loop and the real-time factor; writes every
  * instance output read at the last point to FINAL.csv (instance.vr,value) for comparison with the harness.
  */
@@ -23,6 +27,7 @@
 #include "fmi2Functions.h"
 
 #define MAXI 8
+#define MAXV 256         /* inputs or outputs of one type of one instance */
 typedef struct {
     char name[64], dir[1024], id[128], guid[128];
     void *lib;
@@ -80,39 +85,97 @@ static double now(clockid_t clock)
 static Fmu fmus[MAXI];
 static int n_fmus, order[MAXI];
 
-/* inputs of instance i from the outputs read so far */
-static void set_inputs(int i, const Conn *conns, int n_conns, const double *values)
+/* The inputs of one type of one instance that the stepping loop drives (harness/master.py _InputBlock):
+ * each entry takes its value from a slot of values[] (an output read from another instance) or from a
+ * column of the source table; flush() sends the entries that changed since they were last sent in one
+ * fmi2SetReal / fmi2SetBoolean call. */
+typedef struct {
+    int n, type;                     /* type 0 Real, 2 Boolean */
+    fmi2ValueReference vr[MAXV];
+    int from[MAXV];                  /* >= 0: slot of values[]; < 0: source column -1 - from */
+    double sent[MAXV];
+    int ever_sent;
+} InputBlock;
+
+/* The outputs of one type of one instance read at each point (one fmi2GetReal / fmi2GetBoolean call). */
+typedef struct {
+    int n, type;
+    fmi2ValueReference vr[MAXV];
+    int slot[MAXV];
+} OutputBlock;
+
+static InputBlock inputs[MAXI][2];
+static OutputBlock outputs[MAXI][2];
+
+static void block_add_input(InputBlock *b, int type, unsigned vr, int from)
 {
+    if (b->n >= MAXV) {
+        fprintf(stderr, "c_master: more than %d inputs of one type on one instance\n", MAXV);
+        exit(2);
+    }
+    b->type = type;
+    b->vr[b->n] = vr;
+    b->from[b->n++] = from;
+}
+
+/* slot of output (instance, vr) in values[], added to the instance's output block when new */
+static int output_slot(int inst, int type, unsigned vr)
+{
+    OutputBlock *b = &outputs[inst][type == 0 ? 0 : 1];
     int k;
-    for (k = 0; k < n_conns; k++) {
-        const Conn *c = &conns[k];
-        if (c->dst != i) continue;
-        if (c->type == 0) {
-            fmi2Real v = values[c->src * 4096 + c->src_vr];
-            CHECK(fmus[i].set_real(fmus[i].c, (const fmi2ValueReference *)&c->dst_vr, 1, &v), "fmi2SetReal");
-        } else {
-            fmi2Boolean b = values[c->src * 4096 + c->src_vr] != 0.0;
-            CHECK(fmus[i].set_boolean(fmus[i].c, (const fmi2ValueReference *)&c->dst_vr, 1, &b), "fmi2SetBoolean");
+    for (k = 0; k < b->n; k++)
+        if (b->vr[k] == vr) return b->slot[k];
+    if (b->n >= MAXV) {
+        fprintf(stderr, "c_master: more than %d outputs of one type read from one instance\n", MAXV);
+        exit(2);
+    }
+    b->type = type;
+    b->vr[b->n] = vr;
+    b->slot[b->n] = inst * 2 * MAXV + (type == 0 ? 0 : MAXV) + b->n;
+    return b->slot[b->n++];
+}
+
+static void flush(int i, const double *values, const double *source_row)
+{
+    int t, k;
+    for (t = 0; t < 2; t++) {
+        InputBlock *b = &inputs[i][t];
+        fmi2ValueReference vr[MAXV];
+        fmi2Real real[MAXV];
+        fmi2Boolean boolean[MAXV];
+        size_t m = 0;
+        for (k = 0; k < b->n; k++) {
+            double v = b->from[k] >= 0 ? values[b->from[k]] : source_row[-1 - b->from[k]];
+            if (b->ever_sent && v == b->sent[k]) continue;
+            b->sent[k] = v;
+            vr[m] = b->vr[k];
+            if (b->type == 0) real[m] = v;
+            else boolean[m] = v != 0.0;
+            m++;
         }
+        b->ever_sent = 1;
+        if (m == 0) continue;
+        if (b->type == 0) CHECK(fmus[i].set_real(fmus[i].c, vr, m, real), "fmi2SetReal");
+        else CHECK(fmus[i].set_boolean(fmus[i].c, vr, m, boolean), "fmi2SetBoolean");
     }
 }
 
-/* inputs of instance i from the outputs read so far, then its outputs read into values[] */
-static void propagate(int i, const Conn *conns, int n_conns, double *values)
+/* the inputs of instance i, then its outputs read into values[] */
+static void propagate(int i, double *values, const double *source_row)
 {
-    int k;
-    set_inputs(i, conns, n_conns, values);
-    for (k = 0; k < n_conns; k++) {
-        const Conn *c = &conns[k];
-        if (c->src != i) continue;
-        if (c->type == 0) {
-            fmi2Real v;
-            CHECK(fmus[i].get_real(fmus[i].c, (const fmi2ValueReference *)&c->src_vr, 1, &v), "fmi2GetReal");
-            values[i * 4096 + c->src_vr] = v;
+    int t, k;
+    flush(i, values, source_row);
+    for (t = 0; t < 2; t++) {
+        OutputBlock *b = &outputs[i][t];
+        if (b->n == 0) continue;
+        if (b->type == 0) {
+            fmi2Real v[MAXV];
+            CHECK(fmus[i].get_real(fmus[i].c, b->vr, (size_t)b->n, v), "fmi2GetReal");
+            for (k = 0; k < b->n; k++) values[b->slot[k]] = v[k];
         } else {
-            fmi2Boolean b;
-            CHECK(fmus[i].get_boolean(fmus[i].c, (const fmi2ValueReference *)&c->src_vr, 1, &b), "fmi2GetBoolean");
-            values[i * 4096 + c->src_vr] = b ? 1.0 : 0.0;
+            fmi2Boolean v[MAXV];
+            CHECK(fmus[i].get_boolean(fmus[i].c, b->vr, (size_t)b->n, v), "fmi2GetBoolean");
+            for (k = 0; k < b->n; k++) values[b->slot[k]] = v[k] ? 1.0 : 0.0;
         }
     }
 }
@@ -189,7 +252,23 @@ int main(int argc, char **argv)
     for (k = 0; k < n_logs; k++)
         if (fscanf(in, "%d %d", &logs[k][0], &logs[k][1]) != 2) return 2;
     fclose(in);
-    values = calloc((size_t)MAXI * 4096, sizeof(double));
+    for (k = 0; k < n_conns; k++)
+        if (conns[k].src < 0 || conns[k].src >= n_fmus || conns[k].dst < 0 || conns[k].dst >= n_fmus) {
+            fprintf(stderr, "c_master: %s: connection %d names an instance outside 0..%d\n", argv[1], k, n_fmus - 1);
+            return 2;
+        }
+    for (j = 0; j < n_sources; j++)
+        if (sources[j].inst < 0 || sources[j].inst >= n_fmus) {
+            fprintf(stderr, "c_master: %s: source %d names an instance outside 0..%d\n", argv[1], j, n_fmus - 1);
+            return 2;
+        }
+    values = calloc((size_t)MAXI * 2 * MAXV, sizeof(double));
+    for (k = 0; k < n_conns; k++) {
+        const Conn *c = &conns[k];
+        int t = c->type == 0 ? 0 : 1;
+        block_add_input(&inputs[c->dst][t], c->type, (unsigned)c->dst_vr, output_slot(c->src, c->type, (unsigned)c->src_vr));
+    }
+    for (j = 0; j < n_sources; j++) block_add_input(&inputs[sources[j].inst][0], 0, (unsigned)sources[j].vr, -1 - j);
 
     for (k = 0; k < n_params; k++) {
         Fmu *f = &fmus[params[k].inst];
@@ -207,27 +286,19 @@ int main(int argc, char **argv)
     }
     for (i = 0; i < n_fmus; i++) CHECK(fmus[i].setup(fmus[i].c, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
     for (i = 0; i < n_fmus; i++) CHECK(fmus[i].enter_init(fmus[i].c), "fmi2EnterInitializationMode");
-    for (j = 0; j < n_sources; j++) {
-        fmi2ValueReference vr = (fmi2ValueReference)sources[j].vr;
-        CHECK(fmus[sources[j].inst].set_real(fmus[sources[j].inst].c, &vr, 1, &table[j]), "fmi2SetReal (source)");
-    }
-    for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
-    for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
+    for (i = 0; i < n_fmus; i++) propagate(order[i], values, table);
+    for (i = 0; i < n_fmus; i++) propagate(order[i], values, table);
     for (i = 0; i < n_fmus; i++) CHECK(fmus[order[i]].exit_init(fmus[order[i]].c), "fmi2ExitInitializationMode");
 
     t0 = now(CLOCK_MONOTONIC);
     c0 = now(CLOCK_PROCESS_CPUTIME_ID);
     for (k = 0; k <= n_steps; k++) {
         double t = h * (double)k;
-        for (j = 0; j < n_sources; j++) {
-            fmi2ValueReference vr = (fmi2ValueReference)sources[j].vr;
-            CHECK(fmus[sources[j].inst].set_real(fmus[sources[j].inst].c, &vr, 1, &table[k * n_sources + j]),
-                  "fmi2SetReal (source)");
-        }
-        for (i = 0; i < n_fmus; i++) propagate(order[i], conns, n_conns, values);
+        const double *row = table + (size_t)k * (size_t)n_sources;
+        for (i = 0; i < n_fmus; i++) propagate(order[i], values, row);
         if (k == n_steps) break;
         for (i = 0; i < n_fmus; i++) {     /* inputs from instances later in the order, then the step */
-            set_inputs(order[i], conns, n_conns, values);
+            flush(order[i], values, row);
             CHECK(fmus[order[i]].do_step(fmus[order[i]].c, t, h, fmi2True), "fmi2DoStep");
         }
     }

@@ -13,8 +13,10 @@
  * they were last sent, and the connected outputs of one type of one instance come in one fmi2GetReal /
  * fmi2GetBoolean call: per communication step, at most two set calls, two get calls and one doStep per
  * instance.
- * Prints the wall and processor time of the stepping loop and the real-time factor; writes every
- * instance output read at the last point to FINAL.csv (instance.vr,value) for comparison with the harness.
+ * The logged signals of the plan (the harness's: plant states, residuals) are read at every point, as the
+ * harness records them, into a time series in memory.
+ * Prints the wall and processor time of the stepping loop and the real-time factor; writes the logged
+ * signals at the last point to FINAL.csv (instance,vr,value) for comparison with the harness.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -188,7 +190,8 @@ int main(int argc, char **argv)
     Param *params;
     Source *sources;
     Conn *conns;
-    int (*logs)[2];
+    int (*logs)[2], *log_slot;
+    double *series;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     if (argc != 3) {
         fprintf(stderr, "usage: c_master PLAN FINAL.csv\n");
@@ -269,6 +272,15 @@ int main(int argc, char **argv)
         block_add_input(&inputs[c->dst][t], c->type, (unsigned)c->dst_vr, output_slot(c->src, c->type, (unsigned)c->src_vr));
     }
     for (j = 0; j < n_sources; j++) block_add_input(&inputs[sources[j].inst][0], 0, (unsigned)sources[j].vr, -1 - j);
+    log_slot = calloc((size_t)n_logs + 1, sizeof(int));
+    series = calloc((size_t)(n_steps + 1) * (size_t)(n_logs + 1), sizeof(double));
+    for (k = 0; k < n_logs; k++) {
+        if (logs[k][0] < 0 || logs[k][0] >= n_fmus) {
+            fprintf(stderr, "c_master: %s: logged signal %d names an instance outside 0..%d\n", argv[1], k, n_fmus - 1);
+            return 2;
+        }
+        log_slot[k] = output_slot(logs[k][0], 0, (unsigned)logs[k][1]);    /* read at every point, like the harness */
+    }
 
     for (k = 0; k < n_params; k++) {
         Fmu *f = &fmus[params[k].inst];
@@ -296,6 +308,7 @@ int main(int argc, char **argv)
         double t = h * (double)k;
         const double *row = table + (size_t)k * (size_t)n_sources;
         for (i = 0; i < n_fmus; i++) propagate(order[i], values, row);
+        for (j = 0; j < n_logs; j++) series[(size_t)k * (size_t)n_logs + j] = values[log_slot[j]];
         if (k == n_steps) break;
         for (i = 0; i < n_fmus; i++) {     /* inputs from instances later in the order, then the step */
             flush(order[i], values, row);
@@ -308,19 +321,14 @@ int main(int argc, char **argv)
            wall, cpu, n_steps * h / wall, n_steps * h / cpu, 1e6 * wall / n_steps);
     out = fopen(argv[2], "w");
     if (!out) return 1;
-    for (k = 0; k < n_logs; k++) {
-        Fmu *f = &fmus[logs[k][0]];
-        fmi2ValueReference vr = (fmi2ValueReference)logs[k][1];
-        fmi2Real v;
-        CHECK(f->get_real(f->c, &vr, 1, &v), "fmi2GetReal (final)");
-        fprintf(out, "%s,%d,%.17g\n", f->name, logs[k][1], v);
-    }
+    for (k = 0; k < n_logs; k++)
+        fprintf(out, "%s,%d,%.17g\n", fmus[logs[k][0]].name, logs[k][1], series[(size_t)n_steps * (size_t)n_logs + k]);
     fclose(out);
     for (i = 0; i < n_fmus; i++) {
         fmus[i].terminate(fmus[i].c);
         fmus[i].free_instance(fmus[i].c);
     }
     for (i = 0; i < n_fmus; i++) dlclose(fmus[i].lib);
-    free(params); free(conns); free(sources); free(table); free(logs); free(values);
+    free(params); free(conns); free(sources); free(table); free(logs); free(values); free(log_slot); free(series);
     return 0;
 }

@@ -162,11 +162,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     size_t i;
     CHECK_INST;
+    if (nvr) INST->outputs_valid = 0;     /* first: a set that fails half-way changed values too */
     for (i = 0; i < nvr; i++) {
         if (rt_settable(INST, vr[i], VT_REAL) != ST_OK) return fmi2Error;
         INST->v[vr[i]] = value[i];
     }
-    if (nvr) INST->outputs_valid = 0;
     return fmi2OK;
 }
 
@@ -174,11 +174,11 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     size_t i;
     CHECK_INST;
+    if (nvr) INST->outputs_valid = 0;
     for (i = 0; i < nvr; i++) {
         if (rt_settable(INST, vr[i], VT_INTEGER) != ST_OK) return fmi2Error;
         INST->v[vr[i]] = (double)value[i];
     }
-    if (nvr) INST->outputs_valid = 0;
     return fmi2OK;
 }
 
@@ -186,11 +186,11 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     size_t i;
     CHECK_INST;
+    if (nvr) INST->outputs_valid = 0;
     for (i = 0; i < nvr; i++) {
         if (rt_settable(INST, vr[i], VT_BOOLEAN) != ST_OK) return fmi2Error;
         INST->v[vr[i]] = value[i] ? 1.0 : 0.0;
     }
-    if (nvr) INST->outputs_valid = 0;
     return fmi2OK;
 }
 

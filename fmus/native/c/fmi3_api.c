@@ -188,11 +188,11 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     size_t i;
     CHECK_INST;
     if (nValues < nValueReferences) return unsupported(instance, "fmi3SetFloat64 of array variables");
+    if (nValueReferences) INST->outputs_valid = 0;     /* first: a set that fails half-way changed values too */
     for (i = 0; i < nValueReferences; i++) {
         if (rt_settable(INST, valueReferences[i], VT_REAL) != ST_OK) return fmi3Error;
         INST->v[valueReferences[i]] = values[i];
     }
-    if (nValueReferences) INST->outputs_valid = 0;
     return fmi3OK;
 }
 
@@ -202,11 +202,11 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     size_t i;
     CHECK_INST;
     if (nValues < nValueReferences) return unsupported(instance, "fmi3SetInt32 of array variables");
+    if (nValueReferences) INST->outputs_valid = 0;
     for (i = 0; i < nValueReferences; i++) {
         if (rt_settable(INST, valueReferences[i], VT_INTEGER) != ST_OK) return fmi3Error;
         INST->v[valueReferences[i]] = (double)values[i];
     }
-    if (nValueReferences) INST->outputs_valid = 0;
     return fmi3OK;
 }
 
@@ -216,11 +216,11 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
     size_t i;
     CHECK_INST;
     if (nValues < nValueReferences) return unsupported(instance, "fmi3SetBoolean of array variables");
+    if (nValueReferences) INST->outputs_valid = 0;
     for (i = 0; i < nValueReferences; i++) {
         if (rt_settable(INST, valueReferences[i], VT_BOOLEAN) != ST_OK) return fmi3Error;
         INST->v[valueReferences[i]] = values[i] ? 1.0 : 0.0;
     }
-    if (nValueReferences) INST->outputs_valid = 0;
     return fmi3OK;
 }
 

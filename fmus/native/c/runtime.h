@@ -32,7 +32,9 @@ struct Instance {
     char *name;
     char *resources;
     double *v;               /* N_VARS values, by value reference */
-    int outputs_valid;       /* v[] outputs are those of the current state and inputs */
+    int outputs_valid;       /* v[] outputs are those of the current state and inputs (cleared by every set
+                                call, doStep, reset and exitInitializationMode: model_do_step may reuse what
+                                model_outputs computed while it is set) */
     int mode;                /* MODE_* */
     int logging_on;
     double start_time;

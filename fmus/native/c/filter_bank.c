@@ -18,6 +18,18 @@
 #define ZOH_TOL 1e-15
 #define GRAVITY 9.80665
 
+/* The nonzero pattern of the bank's coefficient matrices FB_NGF (t, i, j), found once per instance: the
+ * ZOH's assembly and series then skip the products by exact zeros. Each sum keeps the order of the dense
+ * loops over the terms it has (a skipped term adds +-0 to a sum that is never -0), so the results are
+ * the dense loops' to the bit. */
+typedef struct {
+    int n_a, a_i[FB_NW * FB_NW], a_j[FB_NW * FB_NW];        /* entries (i, j) of N(rho) that can be nonzero */
+    int a_first[FB_NW * FB_NW + 1], a_t[FB_T * FB_NW * FB_NW];   /* their terms t, a_first[e] .. a_first[e+1] */
+    int n_c, c_i[FB_NW * (NZ - FB_NW)], c_j[FB_NW * (NZ - FB_NW)];  /* entries of [-G(rho) | F(rho)] */
+    int c_first[FB_NW * (NZ - FB_NW) + 1], c_t[FB_T * FB_NW * (NZ - FB_NW)];
+    int row_first[FB_NW + 1], row_j[FB_NW * FB_NW];        /* the columns of row i of N(rho), in order */
+} Pattern;
+
 typedef struct {
     double w[FB_NW];
     double surf[6];
@@ -28,16 +40,57 @@ typedef struct {
     int failed_point;          /* the scheduling rejected the current signals */
     char point_error[200];
     PropState prop;
+    int terms;                 /* series terms of the last step (0: none yet), where the next search starts */
+    Pattern pat;
 } Bank;
+
+static void find_pattern(Pattern *p)
+{
+    int i, j, t, n;
+    p->n_a = p->n_c = 0;
+    p->a_first[0] = p->c_first[0] = 0;
+    for (i = 0; i < FB_NW; i++) {
+        p->row_first[i] = p->n_a;
+        for (j = 0; j < NZ; j++) {
+            int k = 0;
+            for (t = 0; t < FB_T; t++) k += FB_NGF[t][i][j] != 0.0;
+            if (k == 0) continue;
+            if (j < FB_NW) {
+                n = p->n_a++;
+                p->a_i[n] = i; p->a_j[n] = j;
+                p->row_j[n] = j;
+                p->a_first[n + 1] = p->a_first[n];
+                for (t = 0; t < FB_T; t++)
+                    if (FB_NGF[t][i][j] != 0.0) p->a_t[p->a_first[n + 1]++] = t;
+            } else {
+                n = p->n_c++;
+                p->c_i[n] = i; p->c_j[n] = j;
+                p->c_first[n + 1] = p->c_first[n];
+                for (t = 0; t < FB_T; t++)
+                    if (FB_NGF[t][i][j] != 0.0) p->c_t[p->c_first[n + 1]++] = t;
+            }
+        }
+    }
+    p->row_first[FB_NW] = p->n_a;
+}
 
 int model_instantiate(Instance *inst)
 {
-    inst->model = calloc(1, sizeof(Bank));
-    return inst->model ? 0 : 1;
+    Bank *s = (Bank *)calloc(1, sizeof(Bank));
+    if (!s) return 1;
+    find_pattern(&s->pat);
+    inst->model = s;
+    return 0;
 }
 
 void model_free(Instance *inst) { free(inst->model); inst->model = NULL; }
-void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Bank)); }
+void model_reset(Instance *inst)
+{
+    Bank *s = (Bank *)inst->model;
+    Pattern pat = s->pat;
+    memset(s, 0, sizeof(Bank));
+    s->pat = pat;
+}
 void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (void)start_time; }
 
 static double input(const Instance *inst, int i) { return inst->v[VR_IN[i]]; }
@@ -204,50 +257,63 @@ static double truncation_bound(double a, int K)
     return pow(a, (double)K) / f / (1.0 - a / (K + 2));
 }
 
+/* the number of series terms: the smallest K >= 1 with truncation_bound(x, K) <= ZOH_TOL, searched from the
+ * last step's (x <= 1 here, where the bound falls by more than half from one K to the next, so the first K
+ * whose bound is small enough and whose predecessor's is not is the smallest) */
+static int series_terms(double x, int start)
+{
+    int K = start >= 1 ? start : 1;
+    if (!isfinite(x)) K = 1;
+    if (K > 1 && truncation_bound(x, K - 1) <= ZOH_TOL) {
+        do K--; while (K > 1 && truncation_bound(x, K - 1) <= ZOH_TOL);
+        return K;
+    }
+    while (truncation_bound(x, K) > ZOH_TOL) K++;
+    return K;
+}
+
 static void zoh_step(Bank *s, double dt)
 {
-    double A[FB_NW][FB_NW], c[FB_NW], coef[FB_T], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
-    int i, j, t, substeps, terms, n, k;
+    const Pattern *p = &s->pat;
+    double A[FB_NW * FB_NW], c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
+    int i, j, t, substeps, terms, n, k, e;
     coef[0] = 1.0;
     for (t = 0; t < FB_NPAR; t++) coef[t + 1] = s->rho[t];
-    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho), c = dt (-G y + F u) */
-    for (i = 0; i < FB_NW; i++) {
-        double ci = 0.0;
-        for (j = 0; j < FB_NW; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            A[i][j] = acc * dt;
-        }
-        for (j = FB_NW; j < NZ; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            ci += acc * s->z[j];
-        }
-        c[i] = ci * dt;
+    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho) (its possible nonzeros, in row order), c = dt (-G y + F u) */
+    for (e = 0; e < p->n_a; e++) {
+        double acc = 0.0;
+        const double *ngf = &FB_NGF[0][p->a_i[e]][p->a_j[e]];
+        for (k = p->a_first[e]; k < p->a_first[e + 1]; k++) acc += coef[p->a_t[k]] * ngf[p->a_t[k] * FB_NW * NZ];
+        A[e] = acc * dt;
     }
-    for (j = 0; j < FB_NW; j++) {
-        double col = 0.0;
-        for (i = 0; i < FB_NW; i++) col += fabs(A[i][j]);
-        if (col > a) a = col;
+    for (i = 0; i < FB_NW; i++) c[i] = 0.0;
+    for (e = 0; e < p->n_c; e++) {
+        double acc = 0.0;
+        const double *ngf = &FB_NGF[0][p->c_i[e]][p->c_j[e]];
+        for (k = p->c_first[e]; k < p->c_first[e + 1]; k++) acc += coef[p->c_t[k]] * ngf[p->c_t[k] * FB_NW * NZ];
+        c[p->c_i[e]] += acc * s->z[p->c_j[e]];
     }
+    for (i = 0; i < FB_NW; i++) c[i] *= dt;
+    for (j = 0; j < FB_NW; j++) colsum[j] = 0.0;
+    for (e = 0; e < p->n_a; e++) colsum[p->a_j[e]] += fabs(A[e]);     /* rows in order: each column sums in order */
+    for (j = 0; j < FB_NW; j++)
+        if (colsum[j] > a) a = colsum[j];
     substeps = a <= 1.0 ? 1 : (int)ceil(a);
-    for (i = 0; i < FB_NW; i++) {
-        for (j = 0; j < FB_NW; j++) A[i][j] /= substeps;
-        c[i] /= substeps;
-    }
-    terms = 1;
-    while (truncation_bound(a / substeps, terms) > ZOH_TOL) terms++;
+    for (e = 0; e < p->n_a; e++) A[e] /= substeps;
+    for (i = 0; i < FB_NW; i++) c[i] /= substeps;
+    terms = series_terms(a / substeps, s->terms);
+    s->terms = terms;
     for (n = 0; n < substeps; n++) {
         for (i = 0; i < FB_NW; i++) {
             double acc = 0.0;
-            for (j = 0; j < FB_NW; j++) acc += A[i][j] * s->w[j];
+            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->row_j[e]];
             v[i] = acc + c[i];
             sum[i] = v[i];
         }
         for (k = 2; k <= terms; k++) {
             for (i = 0; i < FB_NW; i++) {
                 double acc = 0.0;
-                for (j = 0; j < FB_NW; j++) acc += A[i][j] * v[j];
+                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->row_j[e]];
                 nv[i] = acc / k;
             }
             for (i = 0; i < FB_NW; i++) {
@@ -309,7 +375,7 @@ static int step_actuators(Instance *inst, Bank *s, double dt)
 int model_do_step(Instance *inst, double t, double h)
 {
     Bank *s = (Bank *)inst->model;
-    s->point_ok = 0;
+    if (!inst->outputs_valid) s->point_ok = 0;   /* else the outputs' point: no input or state changed since */
     compute_point(inst, s);
     if (s->failed_point) {
         rt_log(inst, ST_ERROR, "scheduling at t = %.6g s: %s", t, s->point_error);

@@ -264,10 +264,11 @@ void aero_coefficients(const PlantData *d, double alpha, const double z[11], dou
 {
     double h, v[AERO_ROWS];
     int i = spline_locate(d->n_bp, d->bp, alpha, &h), r, j, k;
-    const double *rows = d->rows + (size_t)i * AERO_ROWS * AERO_COLS;
-    for (r = 0; r < AERO_ROWS; r++) {
+    const double *rows = d->rows + (size_t)i * (size_t)d->row_nnz;
+    const int *cols = d->row_cols;
+    for (r = 0, j = 0; r < AERO_ROWS; r++) {      /* the row's products by the pattern's entries, in order */
         double acc = 0.0;
-        for (j = 0; j < AERO_COLS; j++) acc += rows[r * AERO_COLS + j] * z[j];
+        for (; j < d->row_first[r + 1]; j++) acc += rows[j] * z[cols[j]];
         v[r] = acc;
     }
     for (k = 0; k < 6; k++) C[k] = ((v[k] * h + v[6 + k]) * h + v[12 + k]) * h + v[18 + k];

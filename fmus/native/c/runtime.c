@@ -47,17 +47,24 @@ void rt_reset_values(Instance *inst)
 
 Instance *rt_new_instance(const char *name, const char *resources, LogFunction log, void *host, int logging_on)
 {
+    int i;
     Instance *inst = (Instance *)calloc(1, sizeof(Instance));
     if (!inst) return NULL;
     inst->name = copy_string(name);
     inst->resources = copy_string(resources);
     inst->v = (double *)calloc((size_t)N_VARS + 1, sizeof(double));
+    inst->real_inputs = (int *)calloc((size_t)N_VARS + 1, sizeof(int));
     inst->log = log;
     inst->host = host;
     inst->logging_on = logging_on;
-    if (!inst->name || !inst->resources || !inst->v) {
+    if (!inst->name || !inst->resources || !inst->v || !inst->real_inputs) {
         rt_free_instance(inst);
         return NULL;
+    }
+    inst->independent = -1;
+    for (i = 0; i < N_VARS; i++) {
+        if (VARS[i].causality == CA_INPUT && VARS[i].type == VT_REAL) inst->real_inputs[inst->n_real_inputs++] = i;
+        if (VARS[i].causality == CA_INDEPENDENT) inst->independent = i;
     }
     rt_reset_values(inst);
     inst->mode = MODE_INSTANTIATED;
@@ -76,14 +83,16 @@ void rt_free_instance(Instance *inst)
     free(inst->name);
     free(inst->resources);
     free(inst->v);
+    free(inst->real_inputs);
     free(inst);
 }
 
 int rt_check_real_inputs(Instance *inst, double t)
 {
-    int i;
-    for (i = 0; i < N_VARS; i++) {
-        if (VARS[i].causality == CA_INPUT && VARS[i].type == VT_REAL && !isfinite(inst->v[i])) {
+    int k;
+    for (k = 0; k < inst->n_real_inputs; k++) {
+        int i = inst->real_inputs[k];
+        if (!isfinite(inst->v[i])) {
             char value[40];
             rt_format_double(value, sizeof value, inst->v[i]);
             rt_log(inst, ST_ERROR, "input %s: %s is not a finite number (at t = %.6g s)", VARS[i].name, value, t);
@@ -145,14 +154,7 @@ int rt_settable(Instance *inst, unsigned vr, int type)
 
 void rt_update_outputs(Instance *inst)
 {
-    static int independent = -2;        /* value reference of the independent variable (FMI 3: time), -1: none */
-    if (independent == -2) {
-        int i;
-        independent = -1;
-        for (i = 0; i < N_VARS; i++)
-            if (VARS[i].causality == CA_INDEPENDENT) independent = i;
-    }
-    if (independent >= 0) inst->v[independent] = inst->time;
+    if (inst->independent >= 0) inst->v[inst->independent] = inst->time;
     if (!inst->outputs_valid) {
         model_outputs(inst);
         inst->outputs_valid = 1;

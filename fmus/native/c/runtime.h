@@ -42,6 +42,9 @@ struct Instance {
     LogFunction log;
     void *host;              /* FMI-version specific: callbacks / environment */
     void *model;             /* the component's own state */
+    int n_real_inputs;       /* the value references of the Real inputs (checked at each doStep) */
+    int *real_inputs;
+    int independent;         /* value reference of the independent variable (FMI 3: time), -1: none */
 };
 
 /* runtime.c */

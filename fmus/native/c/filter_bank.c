@@ -19,15 +19,18 @@
 #define GRAVITY 9.80665
 
 /* The nonzero pattern of the bank's coefficient matrices FB_NGF (t, i, j), found once per instance: the
- * ZOH's assembly and series then skip the products by exact zeros. Each sum keeps the order of the dense
- * loops over the terms it has (a skipped term adds +-0 to a sum that is never -0), so the results are
- * the dense loops' to the bit. */
+ * ZOH assembles and applies only the entries (i, j) that are nonzero for some t (A: those of N(rho), G:
+ * those of [-G(rho) | F(rho)], each row-major), adding for each t, in t order, the products by the
+ * coefficients of that t that are nonzero (packed in t_val, the entry each goes to in t_dst). Each entry's
+ * sum keeps the dense loops' order over t and skips only products by exact zeros, which would add +-0 to
+ * a sum that is never -0: the results are the dense loops' to the bit. */
+#define MAX_A (FB_NW * FB_NW)
+#define MAX_G (FB_NW * (NZ - FB_NW))
 typedef struct {
-    int n_a, a_i[FB_NW * FB_NW], a_j[FB_NW * FB_NW];        /* entries (i, j) of N(rho) that can be nonzero */
-    int a_first[FB_NW * FB_NW + 1], a_t[FB_T * FB_NW * FB_NW];   /* their terms t, a_first[e] .. a_first[e+1] */
-    int n_c, c_i[FB_NW * (NZ - FB_NW)], c_j[FB_NW * (NZ - FB_NW)];  /* entries of [-G(rho) | F(rho)] */
-    int c_first[FB_NW * (NZ - FB_NW) + 1], c_t[FB_T * FB_NW * (NZ - FB_NW)];
-    int row_first[FB_NW + 1], row_j[FB_NW * FB_NW];        /* the columns of row i of N(rho), in order */
+    int n_a, a_j[MAX_A], row_first[FB_NW + 1];   /* row i of N(rho): entries row_first[i] .. row_first[i+1] */
+    int n_g, g_i[MAX_G], g_j[MAX_G];
+    int t_first[FB_T + 1], t_dst[FB_T * (MAX_A + MAX_G)];   /* t_dst < MAX_A: entry of A, else of G + MAX_A */
+    double t_val[FB_T * (MAX_A + MAX_G)];
 } Pattern;
 
 typedef struct {
@@ -46,32 +49,36 @@ typedef struct {
 
 static void find_pattern(Pattern *p)
 {
-    int i, j, t, n;
-    p->n_a = p->n_c = 0;
-    p->a_first[0] = p->c_first[0] = 0;
+    int i, j, t, a_of[FB_NW][NZ], n = 0;
+    p->n_a = p->n_g = 0;
     for (i = 0; i < FB_NW; i++) {
         p->row_first[i] = p->n_a;
         for (j = 0; j < NZ; j++) {
             int k = 0;
             for (t = 0; t < FB_T; t++) k += FB_NGF[t][i][j] != 0.0;
+            a_of[i][j] = -1;
             if (k == 0) continue;
             if (j < FB_NW) {
-                n = p->n_a++;
-                p->a_i[n] = i; p->a_j[n] = j;
-                p->row_j[n] = j;
-                p->a_first[n + 1] = p->a_first[n];
-                for (t = 0; t < FB_T; t++)
-                    if (FB_NGF[t][i][j] != 0.0) p->a_t[p->a_first[n + 1]++] = t;
+                a_of[i][j] = p->n_a;
+                p->a_j[p->n_a++] = j;
             } else {
-                n = p->n_c++;
-                p->c_i[n] = i; p->c_j[n] = j;
-                p->c_first[n + 1] = p->c_first[n];
-                for (t = 0; t < FB_T; t++)
-                    if (FB_NGF[t][i][j] != 0.0) p->c_t[p->c_first[n + 1]++] = t;
+                a_of[i][j] = MAX_A + p->n_g;
+                p->g_i[p->n_g] = i;
+                p->g_j[p->n_g++] = j;
             }
         }
     }
     p->row_first[FB_NW] = p->n_a;
+    for (t = 0; t < FB_T; t++) {
+        p->t_first[t] = n;
+        for (i = 0; i < FB_NW; i++)
+            for (j = 0; j < NZ; j++)
+                if (FB_NGF[t][i][j] != 0.0) {
+                    p->t_dst[n] = a_of[i][j];
+                    p->t_val[n++] = FB_NGF[t][i][j];
+                }
+    }
+    p->t_first[FB_T] = n;
 }
 
 int model_instantiate(Instance *inst)
@@ -275,24 +282,19 @@ static int series_terms(double x, int start)
 static void zoh_step(Bank *s, double dt)
 {
     const Pattern *p = &s->pat;
-    double A[FB_NW * FB_NW], c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
+    double AG[MAX_A + MAX_G], *A = AG, c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
     int i, j, t, substeps, terms, n, k, e;
     coef[0] = 1.0;
     for (t = 0; t < FB_NPAR; t++) coef[t + 1] = s->rho[t];
-    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho) (its possible nonzeros, in row order), c = dt (-G y + F u) */
-    for (e = 0; e < p->n_a; e++) {
-        double acc = 0.0;
-        const double *ngf = &FB_NGF[0][p->a_i[e]][p->a_j[e]];
-        for (k = p->a_first[e]; k < p->a_first[e + 1]; k++) acc += coef[p->a_t[k]] * ngf[p->a_t[k] * FB_NW * NZ];
-        A[e] = acc * dt;
+    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho) (its possible nonzeros), c = dt (-G y + F u) */
+    for (e = 0; e < MAX_A + p->n_g; e++) AG[e] = 0.0;
+    for (t = 0; t < FB_T; t++) {
+        const double ct = coef[t];
+        for (k = p->t_first[t]; k < p->t_first[t + 1]; k++) AG[p->t_dst[k]] += ct * p->t_val[k];
     }
+    for (e = 0; e < p->n_a; e++) A[e] *= dt;
     for (i = 0; i < FB_NW; i++) c[i] = 0.0;
-    for (e = 0; e < p->n_c; e++) {
-        double acc = 0.0;
-        const double *ngf = &FB_NGF[0][p->c_i[e]][p->c_j[e]];
-        for (k = p->c_first[e]; k < p->c_first[e + 1]; k++) acc += coef[p->c_t[k]] * ngf[p->c_t[k] * FB_NW * NZ];
-        c[p->c_i[e]] += acc * s->z[p->c_j[e]];
-    }
+    for (e = 0; e < p->n_g; e++) c[p->g_i[e]] += AG[MAX_A + e] * s->z[p->g_j[e]];
     for (i = 0; i < FB_NW; i++) c[i] *= dt;
     for (j = 0; j < FB_NW; j++) colsum[j] = 0.0;
     for (e = 0; e < p->n_a; e++) colsum[p->a_j[e]] += fabs(A[e]);     /* rows in order: each column sums in order */
@@ -306,14 +308,14 @@ static void zoh_step(Bank *s, double dt)
     for (n = 0; n < substeps; n++) {
         for (i = 0; i < FB_NW; i++) {
             double acc = 0.0;
-            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->row_j[e]];
+            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->a_j[e]];
             v[i] = acc + c[i];
             sum[i] = v[i];
         }
         for (k = 2; k <= terms; k++) {
             for (i = 0; i < FB_NW; i++) {
                 double acc = 0.0;
-                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->row_j[e]];
+                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->a_j[e]];
                 nv[i] = acc / k;
             }
             for (i = 0; i < FB_NW; i++) {

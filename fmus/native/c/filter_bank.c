@@ -19,18 +19,17 @@
 #define GRAVITY 9.80665
 
 /* The nonzero pattern of the bank's coefficient matrices FB_NGF (t, i, j), found once per instance: the
- * ZOH assembles and applies only the entries (i, j) that are nonzero for some t (A: those of N(rho), G:
- * those of [-G(rho) | F(rho)], each row-major), adding for each t, in t order, the products by the
- * coefficients of that t that are nonzero (packed in t_val, the entry each goes to in t_dst). Each entry's
- * sum keeps the dense loops' order over t and skips only products by exact zeros, which would add +-0 to
- * a sum that is never -0: the results are the dense loops' to the bit. */
+ * ZOH assembles and applies only the entries (i, j) that are nonzero for some t (first those of N(rho),
+ * then those of [-G(rho) | F(rho)], each row-major), their coefficients packed t by t (ngf[t][e]): the
+ * sums of all entries advance together, t after t. Each entry's sum keeps the dense loops' order over t;
+ * a product by an exact zero adds +-0 to a sum that is never -0, so the results are the dense loops' to
+ * the bit. */
 #define MAX_A (FB_NW * FB_NW)
-#define MAX_G (FB_NW * (NZ - FB_NW))
+#define MAX_AG (FB_NW * NZ)
 typedef struct {
-    int n_a, a_j[MAX_A], row_first[FB_NW + 1];   /* row i of N(rho): entries row_first[i] .. row_first[i+1] */
-    int n_g, g_i[MAX_G], g_j[MAX_G];
-    int t_first[FB_T + 1], t_dst[FB_T * (MAX_A + MAX_G)];   /* t_dst < MAX_A: entry of A, else of G + MAX_A */
-    double t_val[FB_T * (MAX_A + MAX_G)];
+    int n_a, n_ag, e_i[MAX_AG], e_j[MAX_AG];     /* entries 0 .. n_a - 1 of N(rho), n_a .. n_ag - 1 of [-G | F] */
+    int row_first[FB_NW + 1];                    /* row i of N(rho): entries row_first[i] .. row_first[i+1] */
+    double ngf[FB_T][MAX_AG];
 } Pattern;
 
 typedef struct {
@@ -49,36 +48,23 @@ typedef struct {
 
 static void find_pattern(Pattern *p)
 {
-    int i, j, t, a_of[FB_NW][NZ], n = 0;
-    p->n_a = p->n_g = 0;
-    for (i = 0; i < FB_NW; i++) {
-        p->row_first[i] = p->n_a;
-        for (j = 0; j < NZ; j++) {
-            int k = 0;
-            for (t = 0; t < FB_T; t++) k += FB_NGF[t][i][j] != 0.0;
-            a_of[i][j] = -1;
-            if (k == 0) continue;
-            if (j < FB_NW) {
-                a_of[i][j] = p->n_a;
-                p->a_j[p->n_a++] = j;
-            } else {
-                a_of[i][j] = MAX_A + p->n_g;
-                p->g_i[p->n_g] = i;
-                p->g_j[p->n_g++] = j;
+    int i, j, t, part;
+    p->n_ag = 0;
+    for (part = 0; part < 2; part++) {              /* N(rho), then [-G(rho) | F(rho)] */
+        for (i = 0; i < FB_NW; i++) {
+            if (part == 0) p->row_first[i] = p->n_ag;
+            for (j = part == 0 ? 0 : FB_NW; j < (part == 0 ? FB_NW : NZ); j++) {
+                int k = 0;
+                for (t = 0; t < FB_T; t++) k += FB_NGF[t][i][j] != 0.0;
+                if (k == 0) continue;
+                p->e_i[p->n_ag] = i;
+                p->e_j[p->n_ag] = j;
+                for (t = 0; t < FB_T; t++) p->ngf[t][p->n_ag] = FB_NGF[t][i][j];
+                p->n_ag++;
             }
         }
+        if (part == 0) p->n_a = p->row_first[FB_NW] = p->n_ag;
     }
-    p->row_first[FB_NW] = p->n_a;
-    for (t = 0; t < FB_T; t++) {
-        p->t_first[t] = n;
-        for (i = 0; i < FB_NW; i++)
-            for (j = 0; j < NZ; j++)
-                if (FB_NGF[t][i][j] != 0.0) {
-                    p->t_dst[n] = a_of[i][j];
-                    p->t_val[n++] = FB_NGF[t][i][j];
-                }
-    }
-    p->t_first[FB_T] = n;
 }
 
 int model_instantiate(Instance *inst)
@@ -282,22 +268,22 @@ static int series_terms(double x, int start)
 static void zoh_step(Bank *s, double dt)
 {
     const Pattern *p = &s->pat;
-    double AG[MAX_A + MAX_G], *A = AG, c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
+    double AG[MAX_AG], *A = AG, c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
     int i, j, t, substeps, terms, n, k, e;
     coef[0] = 1.0;
     for (t = 0; t < FB_NPAR; t++) coef[t + 1] = s->rho[t];
     /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho) (its possible nonzeros), c = dt (-G y + F u) */
-    for (e = 0; e < MAX_A + p->n_g; e++) AG[e] = 0.0;
+    for (e = 0; e < p->n_ag; e++) AG[e] = 0.0;
     for (t = 0; t < FB_T; t++) {
-        const double ct = coef[t];
-        for (k = p->t_first[t]; k < p->t_first[t + 1]; k++) AG[p->t_dst[k]] += ct * p->t_val[k];
+        const double ct = coef[t], *row = p->ngf[t];
+        for (e = 0; e < p->n_ag; e++) AG[e] += ct * row[e];
     }
     for (e = 0; e < p->n_a; e++) A[e] *= dt;
     for (i = 0; i < FB_NW; i++) c[i] = 0.0;
-    for (e = 0; e < p->n_g; e++) c[p->g_i[e]] += AG[MAX_A + e] * s->z[p->g_j[e]];
+    for (e = p->n_a; e < p->n_ag; e++) c[p->e_i[e]] += AG[e] * s->z[p->e_j[e]];
     for (i = 0; i < FB_NW; i++) c[i] *= dt;
     for (j = 0; j < FB_NW; j++) colsum[j] = 0.0;
-    for (e = 0; e < p->n_a; e++) colsum[p->a_j[e]] += fabs(A[e]);     /* rows in order: each column sums in order */
+    for (e = 0; e < p->n_a; e++) colsum[p->e_j[e]] += fabs(A[e]);     /* rows in order: each column sums in order */
     for (j = 0; j < FB_NW; j++)
         if (colsum[j] > a) a = colsum[j];
     substeps = a <= 1.0 ? 1 : (int)ceil(a);
@@ -308,14 +294,14 @@ static void zoh_step(Bank *s, double dt)
     for (n = 0; n < substeps; n++) {
         for (i = 0; i < FB_NW; i++) {
             double acc = 0.0;
-            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->a_j[e]];
+            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->e_j[e]];
             v[i] = acc + c[i];
             sum[i] = v[i];
         }
         for (k = 2; k <= terms; k++) {
             for (i = 0; i < FB_NW; i++) {
                 double acc = 0.0;
-                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->a_j[e]];
+                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->e_j[e]];
                 nv[i] = acc / k;
             }
             for (i = 0; i < FB_NW; i++) {

@@ -104,18 +104,11 @@ def plant_data_lines(plant, name="PLANT_DATA"):
         rows = np.array(aero._rows, float)              # (intervals, 24, 11): the evaluation order of AeroModel
         if rows.shape[1:] != (24, 11):
             raise FmuBuildError(f"aero: spline rows of shape {rows.shape[1:]}, expected (24, 11)")
-        # only the (row, regressor) entries nonzero in some interval: the C skips the products by exact zeros
-        # (its sums then equal the dense ones to the bit)
-        pattern = (rows != 0.0).any(axis=0)
-        if not pattern.any():
-            pattern[0, 0] = True
-        row_first = [0] + [int(v) for v in np.cumsum(pattern.sum(axis=1))]
-        row_cols = [j for r in range(24) for j in range(11) if pattern[r, j]]
+        # regressor-major in each interval (intervals, 11, 24): the C adds each regressor's column to the 24 row
+        # sums at once (every sum still in regressor order, the row products' rounding)
         lines += [c_array("double", f"{name}_BP", bp),
-                  c_array("double", f"{name}_ROWS", rows[:, pattern].reshape(-1), per_line=6),
-                  _ints(f"{name}_ROW_FIRST", row_first), _ints(f"{name}_ROW_COLS", row_cols)]
-        fields.update(aero_kind="AERO_ALPHA_TABLES", n_bp=str(len(bp)), bp=f"{name}_BP", rows=f"{name}_ROWS",
-                      row_nnz=str(len(row_cols)), row_first=f"{name}_ROW_FIRST", row_cols=f"{name}_ROW_COLS")
+                  c_array("double", f"{name}_ROWS", rows.transpose(0, 2, 1).reshape(-1), per_line=6)]
+        fields.update(aero_kind="AERO_ALPHA_TABLES", n_bp=str(len(bp)), bp=f"{name}_BP", rows=f"{name}_ROWS")
     else:
         raise FmuBuildError(f"aero: {type(aero).__name__} is neither the control-affine alpha tables nor the derivative "
                             "table that fmus/native/c/plant.c implements")

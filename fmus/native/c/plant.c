@@ -264,12 +264,13 @@ void aero_coefficients(const PlantData *d, double alpha, const double z[11], dou
 {
     double h, v[AERO_ROWS];
     int i = spline_locate(d->n_bp, d->bp, alpha, &h), r, j, k;
-    const double *rows = d->rows + (size_t)i * (size_t)d->row_nnz;
-    const int *cols = d->row_cols;
-    for (r = 0, j = 0; r < AERO_ROWS; r++) {      /* the row's products by the pattern's entries, in order */
-        double acc = 0.0;
-        for (; j < d->row_first[r + 1]; j++) acc += rows[j] * z[cols[j]];
-        v[r] = acc;
+    const double *cols = d->rows + (size_t)i * AERO_ROWS * AERO_COLS;
+    /* v = rows z, regressor by regressor: each v[r] sums its products in regressor order from 0.0 (the row
+     * dot product's rounding, to the bit), the 24 sums advancing together */
+    for (r = 0; r < AERO_ROWS; r++) v[r] = 0.0;
+    for (j = 0; j < AERO_COLS; j++) {
+        const double zj = z[j];
+        for (r = 0; r < AERO_ROWS; r++) v[r] += cols[j * AERO_ROWS + r] * zj;
     }
     for (k = 0; k < 6; k++) C[k] = ((v[k] * h + v[6 + k]) * h + v[12 + k]) * h + v[18 + k];
 }

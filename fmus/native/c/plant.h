@@ -53,9 +53,8 @@ enum { PROP_PROPELLER = 0, PROP_TURBOFAN = 1 };
 typedef struct {
     int aero_kind;                                    /* AERO_* */
     int n_bp; const double *bp;                       /* alpha tables: breakpoints */
-    const double *rows;                               /* (n_bp - 1) x row_nnz: of each interval's 24 x 11 rows,
-                                                         the entries of the pattern (row_first, row_cols) */
-    int row_nnz; const int *row_first, *row_cols;     /* row r's regressors: row_cols[row_first[r] .. row_first[r+1]) */
+    const double *rows;                               /* (n_bp - 1) x 11 x 24: each interval's 24 x 11 rows of
+                                                         the cubic's coefficients, regressor-major */
     DerivTable dt;                                    /* derivative table */
     double mass, S, b, cbar;
     double J[9], Jinv[9];

@@ -88,17 +88,17 @@ void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (vo
 
 static double input(const Instance *inst, int i) { return inst->v[VR_IN[i]]; }
 
-/* SchedulingFunction.values(V, alpha, theta, h); 0 ok */
-static int scheduling(double V, double alpha, double theta, double h, double rho[FB_NPAR], char *err, size_t nerr)
+/* SchedulingFunction.values(V, alpha, theta, h), dens = atm_density(h); 0 ok */
+static int scheduling(double V, double alpha, double theta, double h, double dens, double rho[FB_NPAR], char *err,
+                      size_t nerr)
 {
-    double off, c[6], ca, sa, cxo, czo, cxd, czd, qbar, gamma, g = GRAVITY, k = SCHED_K, sg, dens;
+    double off, c[6], ca, sa, cxo, czo, cxd, czd, qbar, gamma, g = GRAVITY, k = SCHED_K, sg;
     int i, e;
     if (!(V > 0.0 && isfinite(alpha) && isfinite(theta) && isfinite(h))) {
         snprintf(err, nerr, "needs finite signals and V > 0, got V=%.17g, alpha=%.17g, theta=%.17g, h=%.17g",
                  V, alpha, theta, h);
         return 1;
     }
-    dens = atm_density(h);
     if (!isfinite(dens)) {
         snprintf(err, nerr, "altitude: %.17g m is outside the ISA model range -1000 to 20000 m", h);
         return 1;
@@ -156,9 +156,11 @@ static int scheduling(double V, double alpha, double theta, double h, double rho
 static void compute_point(Instance *inst, Bank *s)
 {
     int j, use_commands = inst->v[VR_USE_COMMANDS] != 0.0;
+    double h = input(inst, S_INDEX[3]);
     if (s->point_ok) return;
-    s->failed_point = scheduling(input(inst, S_INDEX[0]), input(inst, S_INDEX[1]), input(inst, S_INDEX[2]),
-                                 input(inst, S_INDEX[3]), s->rho, s->point_error, sizeof s->point_error);
+    s->failed_point = scheduling(input(inst, S_INDEX[0]), input(inst, S_INDEX[1]), input(inst, S_INDEX[2]), h,
+                                 plant_density(&s->prop, h), s->rho, s->point_error,
+                                 sizeof s->point_error);
     for (j = 0; j < FB_P; j++) s->z[FB_NW + j] = input(inst, Y_INDEX[j]);
     for (j = 0; j < FB_M; j++) {
         double u;
@@ -343,7 +345,7 @@ static int step_actuators(Instance *inst, Bank *s, double dt)
     for (j = 0; j < FB_M; j++) {
         double T_max, cmd, T, c1, c2, c3, c4;
         if (CHANNEL_KIND[j] != 2) continue;
-        T_max = plant_full_thrust(&PLANT_DATA, &s->prop, input(inst, V_INDEX), atm_density(input(inst, H_INDEX)));
+        T_max = plant_full_thrust(&PLANT_DATA, &s->prop, input(inst, V_INDEX), plant_density(&s->prop, input(inst, H_INDEX)));
         if (!isfinite(T_max)) return 1;
         T_max = T_max > 0.0 ? T_max : 0.0;
         cmd = input(inst, CMD_INDEX[j]);

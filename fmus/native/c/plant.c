@@ -42,6 +42,16 @@ double atm_density(double h)
     return p / (R_AIR * T);
 }
 
+double plant_density(PropState *s, double h)
+{
+    if (!(s->density_valid && s->density_h == h)) {      /* NaN h: never equal, recomputed (NaN) */
+        s->density = atm_density(h);
+        s->density_h = h;
+        s->density_valid = 1;
+    }
+    return s->density;
+}
+
 double atm_speed_of_sound(double h)
 {
     double T, p;
@@ -275,15 +285,20 @@ void aero_coefficients(const PlantData *d, double alpha, const double z[11], dou
     for (k = 0; k < 6; k++) C[k] = ((v[k] * h + v[6 + k]) * h + v[12 + k]) * h + v[18 + k];
 }
 
-double aero_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+/* aero_coefficients_qbar with rho = atm_density(x[9]) given */
+static double alpha_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double rho, double C[6])
 {
     double V = x[0], beta = x[2], p = x[3], q = x[4], r = x[5];
-    double rho = atm_density(x[9]);
     double k = 0.5 / V, z[11];
     z[0] = 1.0; z[1] = beta; z[2] = p * d->b * k; z[3] = q * d->cbar * k; z[4] = r * d->b * k;
     z[5] = u[1]; z[6] = u[2]; z[7] = u[3]; z[8] = u[4]; z[9] = u[5]; z[10] = u[6];
     aero_coefficients(d, x[1], z, C);
     return 0.5 * rho * V * V;
+}
+
+double aero_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+{
+    return alpha_coefficients_qbar(d, x, u, atm_density(x[9]), C);
 }
 
 /* ------------------------------------------------------------------ models/derivative_aero.py */
@@ -340,10 +355,10 @@ enum { E_CL0, E_CLALPHA, E_CLQ, E_CLDE, E_CD0, E_CDK, E_CM0, E_CMALPHA, E_CMQ, E
        E_CYDR, E_CLBETA, E_CLP, E_CLR, E_CLDA, E_CLDR, E_CNBETA, E_CNP, E_CNR, E_CNDA, E_CNDR, E_CMM };
 
 /* DerivativeTableAero.state_coefficients: body-axis coefficients, returns qbar */
-static double deriv_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+static double deriv_coefficients_qbar(const PlantData *d, const double *x, const double u[7], double rho, double C[6])
 {
     double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5], h = x[9];
-    double rho = atm_density(h), mach = V / atm_speed_of_sound(h), c[DT_ENTRIES];
+    double mach = V / atm_speed_of_sound(h), c[DT_ENTRIES];
     double ca, sa, k, qhat, ps, rs, de, ih, da, dr, ratio = d->dt.ratio, CLw, CL, CD, Cm, CY, Cls, Cns;
     deriv_entries(&d->dt, mach, h, c);
     ca = cos(alpha); sa = sin(alpha);
@@ -370,11 +385,11 @@ static double deriv_coefficients_qbar(const PlantData *d, const double *x, const
     return 0.5 * rho * V * V;
 }
 
-/* the coefficients of the plant's aerodynamic model at x, u (no gust); returns qbar */
-static double coefficients_qbar(const PlantData *d, const double *x, const double u[7], double C[6])
+/* the coefficients of the plant's aerodynamic model at x, u (no gust), rho = atm_density(x[9]); returns qbar */
+static double coefficients_qbar(const PlantData *d, const double *x, const double u[7], double rho, double C[6])
 {
-    if (d->aero_kind == AERO_DERIVATIVE_TABLE) return deriv_coefficients_qbar(d, x, u, C);
-    return aero_coefficients_qbar(d, x, u, C);
+    if (d->aero_kind == AERO_DERIVATIVE_TABLE) return deriv_coefficients_qbar(d, x, u, rho, C);
+    return alpha_coefficients_qbar(d, x, u, rho, C);
 }
 
 /* ------------------------------------------------------------------ models/turbofan.py, propulsion_for */
@@ -403,16 +418,15 @@ static double plant_throttle(const PlantData *d, PropState *s, double T, double 
 /* RigidBodyModel.gust_coefficients: at the velocity and rates relative to the gusting air; NaN when the
  * gust cancels the airspeed */
 static double gust_coefficients_qbar(const PlantData *d, const double *x, const double u[7], const double *wind,
-                                     double C[6])
+                                     double rho, double C[6])
 {
     double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5];
-    double ca = cos(alpha), cb = cos(beta), ua, va, wa, Va, rho, k, z[11];
+    double ca = cos(alpha), cb = cos(beta), ua, va, wa, Va, k, z[11];
     ua = V * ca * cb - wind[0];
     va = V * sin(beta) - wind[1];
     wa = V * sin(alpha) * cb - wind[2];
     Va = sqrt(ua * ua + va * va + wa * wa);
     if (!(Va > 0.0)) return NAN;
-    rho = atm_density(x[9]);
     k = 0.5 / Va;
     z[0] = 1.0; z[1] = asin(va / Va); z[2] = (p - wind[3]) * d->b * k; z[3] = (q - wind[4]) * d->cbar * k;
     z[4] = (r - wind[5]) * d->b * k;
@@ -422,7 +436,9 @@ static double gust_coefficients_qbar(const PlantData *d, const double *x, const 
 }
 
 /* ------------------------------------------------------------------ models/rigid_body.py */
-int rigid_body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double dx[12])
+/* rigid_body_rates with rho = atm_density(x[9]) given */
+static int body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double rho,
+                      double dx[12])
 {
     double V = x[0], alpha = x[1], beta = x[2], p = x[3], q = x[4], r = x[5], phi = x[6], theta = x[7], psi = x[8];
     double T = u[0], C[6], qbar, m = d->mass, qS, sa, ca, sb, cb, sp, cp, st, ct, sps, cps, g = G0;
@@ -430,10 +446,10 @@ int rigid_body_rates(const PlantData *d, const double *x, const double u[7], con
     const double *J = d->J, *I = d->Jinv;
     if (wind == NULL || !(wind[0] != 0.0 || wind[1] != 0.0 || wind[2] != 0.0 || wind[3] != 0.0 || wind[4] != 0.0
                           || wind[5] != 0.0)) {
-        qbar = coefficients_qbar(d, x, u, C);         /* no gust */
+        qbar = coefficients_qbar(d, x, u, rho, C);         /* no gust */
     } else {
         if (d->aero_kind != AERO_ALPHA_TABLES) return 2;  /* the Python model has no gust path for it either */
-        qbar = gust_coefficients_qbar(d, x, u, wind, C);
+        qbar = gust_coefficients_qbar(d, x, u, wind, rho, C);
         if (isnan(qbar)) return 1;
     }
     qS = qbar * d->S;
@@ -480,6 +496,11 @@ int rigid_body_rates(const PlantData *d, const double *x, const double u[7], con
     return 0;
 }
 
+int rigid_body_rates(const PlantData *d, const double *x, const double u[7], const double *wind, double dx[12])
+{
+    return body_rates(d, x, u, wind, atm_density(x[9]), dx);
+}
+
 /* ------------------------------------------------------------------ models/actuators.py, faults.py, plant.py */
 double engine_derivative(const PlantData *d, double thrust, double command, double max_thrust)
 {
@@ -517,12 +538,12 @@ double plant_airspeed_rate(const PlantData *d, const double x[19], const Faults 
 
 double plant_max_thrust(const PlantData *d, PropState *s, const double x[19])
 {
-    double T = plant_full_thrust(d, s, x[0], atm_density(x[9]));
+    double T = plant_full_thrust(d, s, x[0], plant_density(s, x[9]));
     return T > 0.0 ? T : (T == T ? 0.0 : T);     /* max(0, T), NaN kept */
 }
 
-static int plant_f(const PlantData *d, const double x[19], double T_cmd, const double u_surf[6], const Faults *f,
-                   double T_max, const double *wind, double dx[19])
+static int plant_f(const PlantData *d, PropState *s, const double x[19], double T_cmd, const double u_surf[6],
+                   const Faults *f, double T_max, const double *wind, double dx[19])
 {
     double act[7], u[7];
     int i;
@@ -530,7 +551,7 @@ static int plant_f(const PlantData *d, const double x[19], double T_cmd, const d
     for (i = 0; i < 6; i++) act[1 + i] = x[12 + i];
     faults_apply(f, act, u);
     {
-        int bad = rigid_body_rates(d, x, u, wind, dx);
+        int bad = body_rates(d, x, u, wind, plant_density(s, x[9]), dx);
         if (bad) return bad;
     }
     for (i = 0; i < 6; i++) {
@@ -569,13 +590,13 @@ int plant_step_rk4(const PlantData *d, PropState *s, double x[19], const double 
     T_cmd = cmd[0];
     for (i = 0; i < 6; i++) u_surf[i] = clip(cmd[1 + i], d->pos_limit[i]);
     for (n = 0; n < substeps; n++) {
-        int bad = plant_f(d, x, T_cmd, u_surf, f, T_max, wind, k1);
+        int bad = plant_f(d, s, x, T_cmd, u_surf, f, T_max, wind, k1);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k1[i];
-        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k2);
+        if (!bad) bad = plant_f(d, s, y, T_cmd, u_surf, f, T_max, wind, k2);
         for (i = 0; i < 19; i++) y[i] = x[i] + h2 * k2[i];
-        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k3);
+        if (!bad) bad = plant_f(d, s, y, T_cmd, u_surf, f, T_max, wind, k3);
         for (i = 0; i < 19; i++) y[i] = x[i] + h * k3[i];
-        if (!bad) bad = plant_f(d, y, T_cmd, u_surf, f, T_max, wind, k4);
+        if (!bad) bad = plant_f(d, s, y, T_cmd, u_surf, f, T_max, wind, k4);
         if (bad == 1) {
             snprintf(err, nerr, "wind: the gust [%.17g, %.17g, %.17g] m/s cancels the airspeed", wind[0], wind[1],
                      wind[2]);
@@ -617,7 +638,7 @@ void plant_output_values(const PlantData *d, PropState *s, const double x[19], c
     for (i = 0; i < 6; i++) out[19 + i] = u[1 + i];
     out[25] = x[18];
     out[26] = u[0];
-    out[27] = plant_throttle(d, s, x[18], V, atm_density(x[9]));
-    qbar = coefficients_qbar(d, x, u, C);
+    out[27] = plant_throttle(d, s, x[18], V, plant_density(s, x[9]));
+    qbar = coefficients_qbar(d, x, u, plant_density(s, x[9]), C);
     out[28] = -qbar * d->S * C[2] / (d->mass * G0);
 }

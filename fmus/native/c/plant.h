@@ -35,6 +35,7 @@ typedef struct {          /* the warm starts and the cache of models.propulsion.
     int full_valid; double full_V, full_rho, full_n, full_T;
     int has_n_power; double n_power;
     int has_n_thrust; double n_thrust;
+    int density_valid; double density_h, density;    /* the last atm_density (plant_density) */
 } PropState;
 
 #define DT_ENTRIES 24       /* models/derivative_aero.py ENTRIES */
@@ -73,6 +74,7 @@ typedef struct {
 } Faults;
 
 double atm_density(double h);                         /* NaN outside -1000..20000 m */
+double plant_density(PropState *s, double h);         /* atm_density(h), the last value kept in s */
 double atm_speed_of_sound(double h);                  /* NaN outside -1000..20000 m */
 void deriv_entries(const DerivTable *t, double mach, double h, double out[DT_ENTRIES]);
 double plant_full_thrust(const PlantData *d, PropState *s, double V, double rho);   /* NaN: bad flight condition */

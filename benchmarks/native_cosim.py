@@ -11,9 +11,22 @@ Prints, side by side, for the scenario (default: the library's default fault sce
 * python-control's ``nlsys`` loop of the same closed loop (:func:`cosim.python_control_loop`);
 * the native FMUs in ``benchmarks/c_master.c``, a small FMI 2.0 master in C (compiled here with the
   system compiler) that runs the harness's own wiring and plan (the same initialisation, order and
-  Jacobi steps), best of ``--repeat``; its last communication point is compared with the harness's.
+  Jacobi steps; like the harness, one set call per instance and type with the inputs that changed, one
+  get call per instance and type, the logged plant states and residuals read at every point), best of
+  ``--repeat``; its last communication point is compared with the harness's.
 
 Targets (issue 14): native >= 500x real time through the fmpy master, >= 5000x in a C host.
+
+Measured (2-core shared machine, one run, best of 5): fmpy master 324x (30.9 us per step), pythonfmu
+52x, python-control 15x, C master 5820x (1.72 us per step; 2563x, 3.9 us, before the C was made faster).
+
+Where the time goes in the C master (``perf record -F 20000`` of ``c_master PLAN``, shares of the
+stepping loop's samples): aircraft 37 %, filter bank 27 %, libm 18 % (pow 8 %: the ISA pressure, the
+propeller's cube root, the hold's truncation bound; sincos 6 %, tan 2 %: the rigid body), the master's
+own set/get 8 %, controller 6 %, fault injector 4 %. By function: the filter bank's zero-order hold
+17.5 % (assembly of the scheduled matrices over their nonzero pattern, nine Taylor terms), the
+aerodynamic rows 10.5 %, the rigid body 9 %, the propeller solvers 8.6 %, the controller's state
+update 3.6 %, the FMI get/set functions and their checks about 6 %. See docs/fmus_and_harness.md.
 """
 import argparse
 import os

@@ -4,7 +4,8 @@ archive reproducibly and validate it with fmpy.
 
 The compiler is ``$CC`` (default ``cc``) with ``-std=c99 -O3 -Wall -Wextra -Werror -ffp-contract=off``
 (no fused multiply-add: the C must round like the Python model; -O3 reorders no floating-point operation
-without -ffast-math, and the native FMUs compute the same bits as at -O2, about 10 % faster),
+without -ffast-math: 15 of the 16 library scenarios give the same bits as at -O2, about 10 % faster; the
+gain-scheduled controller's ``pow(V, -1)`` becomes ``1 / V``, one rounding apart, see docs),
 ``-fvisibility=hidden`` (only the FMI functions, which the FMI headers mark for export, are visible: no
 internal symbol of one FMU can interpose another's in a host that loads them globally) and ``-lm``. The FMI headers are the
 ones fmpy ships (``fmpy/c-code``), copied into ``sources/`` so that the sources compile anywhere.

@@ -104,7 +104,10 @@ def plant_data_lines(plant, name="PLANT_DATA"):
         rows = np.array(aero._rows, float)              # (intervals, 24, 11): the evaluation order of AeroModel
         if rows.shape[1:] != (24, 11):
             raise FmuBuildError(f"aero: spline rows of shape {rows.shape[1:]}, expected (24, 11)")
-        lines += [c_array("double", f"{name}_BP", bp), c_array("double", f"{name}_ROWS", rows.reshape(-1), per_line=6)]
+        # regressor-major in each interval (intervals, 11, 24): the C adds each regressor's column to the 24 row
+        # sums at once (every sum still in regressor order, the row products' rounding)
+        lines += [c_array("double", f"{name}_BP", bp),
+                  c_array("double", f"{name}_ROWS", rows.transpose(0, 2, 1).reshape(-1), per_line=6)]
         fields.update(aero_kind="AERO_ALPHA_TABLES", n_bp=str(len(bp)), bp=f"{name}_BP", rows=f"{name}_ROWS")
     else:
         raise FmuBuildError(f"aero: {type(aero).__name__} is neither the control-affine alpha tables nor the derivative "

@@ -18,6 +18,20 @@
 #define ZOH_TOL 1e-15
 #define GRAVITY 9.80665
 
+/* The nonzero pattern of the bank's coefficient matrices FB_NGF (t, i, j), found once per instance: the
+ * ZOH assembles and applies only the entries (i, j) that are nonzero for some t (first those of N(rho),
+ * then those of [-G(rho) | F(rho)], each row-major), their coefficients packed t by t (ngf[t][e]): the
+ * sums of all entries advance together, t after t. Each entry's sum keeps the dense loops' order over t;
+ * a product by an exact zero adds +-0 to a sum that is never -0, so the results are the dense loops' to
+ * the bit. */
+#define MAX_A (FB_NW * FB_NW)
+#define MAX_AG (FB_NW * NZ)
+typedef struct {
+    int n_a, n_ag, e_i[MAX_AG], e_j[MAX_AG];     /* entries 0 .. n_a - 1 of N(rho), n_a .. n_ag - 1 of [-G | F] */
+    int row_first[FB_NW + 1];                    /* row i of N(rho): entries row_first[i] .. row_first[i+1] */
+    double ngf[FB_T][MAX_AG];
+} Pattern;
+
 typedef struct {
     double w[FB_NW];
     double surf[6];
@@ -28,31 +42,63 @@ typedef struct {
     int failed_point;          /* the scheduling rejected the current signals */
     char point_error[200];
     PropState prop;
+    int terms;                 /* series terms of the last step (0: none yet), where the next search starts */
+    Pattern pat;
 } Bank;
+
+static void find_pattern(Pattern *p)
+{
+    int i, j, t, part;
+    p->n_ag = 0;
+    for (part = 0; part < 2; part++) {              /* N(rho), then [-G(rho) | F(rho)] */
+        for (i = 0; i < FB_NW; i++) {
+            if (part == 0) p->row_first[i] = p->n_ag;
+            for (j = part == 0 ? 0 : FB_NW; j < (part == 0 ? FB_NW : NZ); j++) {
+                int k = 0;
+                for (t = 0; t < FB_T; t++) k += FB_NGF[t][i][j] != 0.0;
+                if (k == 0) continue;
+                p->e_i[p->n_ag] = i;
+                p->e_j[p->n_ag] = j;
+                for (t = 0; t < FB_T; t++) p->ngf[t][p->n_ag] = FB_NGF[t][i][j];
+                p->n_ag++;
+            }
+        }
+        if (part == 0) p->n_a = p->row_first[FB_NW] = p->n_ag;
+    }
+}
 
 int model_instantiate(Instance *inst)
 {
-    inst->model = calloc(1, sizeof(Bank));
-    return inst->model ? 0 : 1;
+    Bank *s = (Bank *)calloc(1, sizeof(Bank));
+    if (!s) return 1;
+    find_pattern(&s->pat);
+    inst->model = s;
+    return 0;
 }
 
 void model_free(Instance *inst) { free(inst->model); inst->model = NULL; }
-void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Bank)); }
+void model_reset(Instance *inst)
+{
+    Bank *s = (Bank *)inst->model;
+    Pattern pat = s->pat;
+    memset(s, 0, sizeof(Bank));
+    s->pat = pat;
+}
 void model_setup_experiment(Instance *inst, double start_time) { (void)inst; (void)start_time; }
 
 static double input(const Instance *inst, int i) { return inst->v[VR_IN[i]]; }
 
-/* SchedulingFunction.values(V, alpha, theta, h); 0 ok */
-static int scheduling(double V, double alpha, double theta, double h, double rho[FB_NPAR], char *err, size_t nerr)
+/* SchedulingFunction.values(V, alpha, theta, h), dens = atm_density(h); 0 ok */
+static int scheduling(double V, double alpha, double theta, double h, double dens, double rho[FB_NPAR], char *err,
+                      size_t nerr)
 {
-    double off, c[6], ca, sa, cxo, czo, cxd, czd, qbar, gamma, g = GRAVITY, k = SCHED_K, sg, dens;
+    double off, c[6], ca, sa, cxo, czo, cxd, czd, qbar, gamma, g = GRAVITY, k = SCHED_K, sg;
     int i, e;
     if (!(V > 0.0 && isfinite(alpha) && isfinite(theta) && isfinite(h))) {
         snprintf(err, nerr, "needs finite signals and V > 0, got V=%.17g, alpha=%.17g, theta=%.17g, h=%.17g",
                  V, alpha, theta, h);
         return 1;
     }
-    dens = atm_density(h);
     if (!isfinite(dens)) {
         snprintf(err, nerr, "altitude: %.17g m is outside the ISA model range -1000 to 20000 m", h);
         return 1;
@@ -110,9 +156,11 @@ static int scheduling(double V, double alpha, double theta, double h, double rho
 static void compute_point(Instance *inst, Bank *s)
 {
     int j, use_commands = inst->v[VR_USE_COMMANDS] != 0.0;
+    double h = input(inst, S_INDEX[3]);
     if (s->point_ok) return;
-    s->failed_point = scheduling(input(inst, S_INDEX[0]), input(inst, S_INDEX[1]), input(inst, S_INDEX[2]),
-                                 input(inst, S_INDEX[3]), s->rho, s->point_error, sizeof s->point_error);
+    s->failed_point = scheduling(input(inst, S_INDEX[0]), input(inst, S_INDEX[1]), input(inst, S_INDEX[2]), h,
+                                 plant_density(&s->prop, h), s->rho, s->point_error,
+                                 sizeof s->point_error);
     for (j = 0; j < FB_P; j++) s->z[FB_NW + j] = input(inst, Y_INDEX[j]);
     for (j = 0; j < FB_M; j++) {
         double u;
@@ -204,50 +252,58 @@ static double truncation_bound(double a, int K)
     return pow(a, (double)K) / f / (1.0 - a / (K + 2));
 }
 
+/* the number of series terms: the smallest K >= 1 with truncation_bound(x, K) <= ZOH_TOL, searched from the
+ * last step's (x <= 1 here, where the bound falls by more than half from one K to the next, so the first K
+ * whose bound is small enough and whose predecessor's is not is the smallest) */
+static int series_terms(double x, int start)
+{
+    int K = start >= 1 ? start : 1;
+    if (!isfinite(x)) K = 1;
+    if (K > 1 && truncation_bound(x, K - 1) <= ZOH_TOL) {
+        do K--; while (K > 1 && truncation_bound(x, K - 1) <= ZOH_TOL);
+        return K;
+    }
+    while (truncation_bound(x, K) > ZOH_TOL) K++;
+    return K;
+}
+
 static void zoh_step(Bank *s, double dt)
 {
-    double A[FB_NW][FB_NW], c[FB_NW], coef[FB_T], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
-    int i, j, t, substeps, terms, n, k;
+    const Pattern *p = &s->pat;
+    double AG[MAX_AG], *A = AG, c[FB_NW], coef[FB_T], colsum[FB_NW], a = 0.0, v[FB_NW], sum[FB_NW], nv[FB_NW];
+    int i, j, t, substeps, terms, n, k, e;
     coef[0] = 1.0;
     for (t = 0; t < FB_NPAR; t++) coef[t + 1] = s->rho[t];
-    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho), c = dt (-G y + F u) */
-    for (i = 0; i < FB_NW; i++) {
-        double ci = 0.0;
-        for (j = 0; j < FB_NW; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            A[i][j] = acc * dt;
-        }
-        for (j = FB_NW; j < NZ; j++) {
-            double acc = 0.0;
-            for (t = 0; t < FB_T; t++) acc += coef[t] * FB_NGF[t][i][j];
-            ci += acc * s->z[j];
-        }
-        c[i] = ci * dt;
+    /* dt [N(rho) | -G(rho) | F(rho)] applied: A = dt N(rho) (its possible nonzeros), c = dt (-G y + F u) */
+    for (e = 0; e < p->n_ag; e++) AG[e] = 0.0;
+    for (t = 0; t < FB_T; t++) {
+        const double ct = coef[t], *row = p->ngf[t];
+        for (e = 0; e < p->n_ag; e++) AG[e] += ct * row[e];
     }
-    for (j = 0; j < FB_NW; j++) {
-        double col = 0.0;
-        for (i = 0; i < FB_NW; i++) col += fabs(A[i][j]);
-        if (col > a) a = col;
-    }
+    for (e = 0; e < p->n_a; e++) A[e] *= dt;
+    for (i = 0; i < FB_NW; i++) c[i] = 0.0;
+    for (e = p->n_a; e < p->n_ag; e++) c[p->e_i[e]] += AG[e] * s->z[p->e_j[e]];
+    for (i = 0; i < FB_NW; i++) c[i] *= dt;
+    for (j = 0; j < FB_NW; j++) colsum[j] = 0.0;
+    for (e = 0; e < p->n_a; e++) colsum[p->e_j[e]] += fabs(A[e]);     /* rows in order: each column sums in order */
+    for (j = 0; j < FB_NW; j++)
+        if (colsum[j] > a) a = colsum[j];
     substeps = a <= 1.0 ? 1 : (int)ceil(a);
-    for (i = 0; i < FB_NW; i++) {
-        for (j = 0; j < FB_NW; j++) A[i][j] /= substeps;
-        c[i] /= substeps;
-    }
-    terms = 1;
-    while (truncation_bound(a / substeps, terms) > ZOH_TOL) terms++;
+    for (e = 0; e < p->n_a; e++) A[e] /= substeps;
+    for (i = 0; i < FB_NW; i++) c[i] /= substeps;
+    terms = series_terms(a / substeps, s->terms);
+    s->terms = terms;
     for (n = 0; n < substeps; n++) {
         for (i = 0; i < FB_NW; i++) {
             double acc = 0.0;
-            for (j = 0; j < FB_NW; j++) acc += A[i][j] * s->w[j];
+            for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * s->w[p->e_j[e]];
             v[i] = acc + c[i];
             sum[i] = v[i];
         }
         for (k = 2; k <= terms; k++) {
             for (i = 0; i < FB_NW; i++) {
                 double acc = 0.0;
-                for (j = 0; j < FB_NW; j++) acc += A[i][j] * v[j];
+                for (e = p->row_first[i]; e < p->row_first[i + 1]; e++) acc += A[e] * v[p->e_j[e]];
                 nv[i] = acc / k;
             }
             for (i = 0; i < FB_NW; i++) {
@@ -289,7 +345,7 @@ static int step_actuators(Instance *inst, Bank *s, double dt)
     for (j = 0; j < FB_M; j++) {
         double T_max, cmd, T, c1, c2, c3, c4;
         if (CHANNEL_KIND[j] != 2) continue;
-        T_max = plant_full_thrust(&PLANT_DATA, &s->prop, input(inst, V_INDEX), atm_density(input(inst, H_INDEX)));
+        T_max = plant_full_thrust(&PLANT_DATA, &s->prop, input(inst, V_INDEX), plant_density(&s->prop, input(inst, H_INDEX)));
         if (!isfinite(T_max)) return 1;
         T_max = T_max > 0.0 ? T_max : 0.0;
         cmd = input(inst, CMD_INDEX[j]);
@@ -309,7 +365,7 @@ static int step_actuators(Instance *inst, Bank *s, double dt)
 int model_do_step(Instance *inst, double t, double h)
 {
     Bank *s = (Bank *)inst->model;
-    s->point_ok = 0;
+    if (!inst->outputs_valid) s->point_ok = 0;   /* else the outputs' point: no input or state changed since */
     compute_point(inst, s);
     if (s->failed_point) {
         rt_log(inst, ST_ERROR, "scheduling at t = %.6g s: %s", t, s->point_error);

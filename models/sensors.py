@@ -6,8 +6,10 @@ One :class:`SensorModel` per measured signal::
 
 with t_j the last sample time at or before t_k (samples at t_0 + j period;
 period 0 samples at every point it is asked for), n_j independent standard
-normal draws (one per sample, from the sensor's own random stream) and Q
-rounding to the nearest multiple of ``quantum`` (0: no quantisation).
+normal draws (one per sample, the next normal of the sensor's own
+:class:`models.random_stream.RandomStream`) and Q rounding to the nearest
+multiple of ``quantum`` (0: no quantisation; ties to even, Python's
+``round`` and C's ``rint``).
 
 :data:`NOMINAL_NOISE_STD` is the 1-sigma white noise of a small UAV's
 sensors at noise level 1 (an assumption of this project, of the order of
@@ -17,7 +19,7 @@ campaign's noise level scales all of them.
 """
 import math
 
-import numpy as np
+from models.random_stream import SENSORS_STREAM, RandomStream
 
 SENSED = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "h", "gamma",
           "delta_elevator", "delta_right_aileron", "delta_left_aileron", "delta_right_flap",
@@ -47,21 +49,18 @@ class SensorModel:
     bias : float, constant offset
     quantum : float, >= 0, resolution (0: none)
     period : float, >= 0, s, sample period (0: every point)
-    rng : numpy.random.Generator, this sensor's noise stream
+    stream : :class:`models.random_stream.RandomStream` (anything with ``normal()``), this sensor's
+        noise; default the stream (0, SENSORS_STREAM, 0)
     """
 
-    BLOCK = 1024
-
-    def __init__(self, name, noise=0.0, bias=0.0, quantum=0.0, period=0.0, rng=None):
+    def __init__(self, name, noise=0.0, bias=0.0, quantum=0.0, period=0.0, stream=None):
         for field, v in (("noise", noise), ("bias", bias), ("quantum", quantum), ("period", period)):
             if not math.isfinite(v) or (field != "bias" and v < 0.0):
                 raise SensorError(f"{name}.{field}: must be finite" + ("" if field == "bias" else " and >= 0")
                                   + f", got {v!r}")
         self.name = name
         self.noise, self.bias, self.quantum, self.period = float(noise), float(bias), float(quantum), float(period)
-        self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._draws = []
-        self._k = 0
+        self.stream = stream if stream is not None else RandomStream(0, SENSORS_STREAM, 0)
         self.reset(0.0)
 
     def reset(self, t0):
@@ -71,14 +70,6 @@ class SensorModel:
         self.sample_time = None
         self.sample_noise = 0.0
         self.held = None
-
-    def _draw(self):
-        if self._k == len(self._draws):
-            self._draws = self.rng.standard_normal(self.BLOCK).tolist()
-            self._k = 0
-        n = self._draws[self._k]
-        self._k += 1
-        return n
 
     def measure(self, t, value):
         """Measured value at time t (s) of the true ``value``, float.
@@ -93,7 +84,7 @@ class SensorModel:
         if key != self.sample_key:
             self.sample_key = key
             self.sample_time = t
-            self.sample_noise = self.noise * self._draw() if self.noise > 0.0 else 0.0
+            self.sample_noise = self.noise * self.stream.normal() if self.noise > 0.0 else 0.0
         elif t != self.sample_time:
             return self.held
         m = value + self.bias + self.sample_noise

@@ -49,10 +49,19 @@ system (x_k+1 = Ad x_k + e_k, e_k normal with covariance
 Qd = int_0^h e^(A s) B Q B^T e^(A^T s) ds, Van Loan's method), started in
 the stationary distribution; so the samples y_k = C x_k have exactly the
 autocovariance of the continuous Dryden processes at the sample times.
+The noise comes from :class:`models.random_stream.RandomStream` and the
+discretisation, the stationary covariance and their Cholesky factors are
+computed in plain floats (:mod:`models.plain_linalg`, no LAPACK), so the
+native environment FMU (``fmus/native/c/environment.c``), which repeats
+every operation, gives the same numbers bit for bit.
+:func:`discretise` and :func:`stationary_covariance` are the scipy
+versions of the same quantities (the tests' independent references).
 """
 import math
 
 import numpy as np
+
+from models.plain_linalg import cholesky, expm, matmul, matvec, transpose, zeros
 
 FT = 0.3048                     # m
 KNOT = 1852.0 / 3600.0          # m/s
@@ -105,6 +114,25 @@ def dryden_parameters(altitude_m, level):
     return {k: (1.0 - a) * lo[k] + a * hi[k] for k in lo}
 
 
+def interpolate(x, xs, ys):
+    """Piecewise linear y(x) through the points (xs increasing), held constant outside them.
+
+    Inside interval j (xs[j] <= x < xs[j + 1]): ys[j] at x == xs[j], else
+    ((ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])) * (x - xs[j]) + ys[j]
+    (numpy.interp's formula, in this order: the native FMU repeats it).
+    """
+    if x <= xs[0]:
+        return float(ys[0])
+    if x >= xs[-1]:
+        return float(ys[-1])
+    j = 0
+    while x >= xs[j + 1]:
+        j += 1
+    if x == xs[j]:
+        return float(ys[j])
+    return (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j]) * (x - xs[j]) + ys[j]
+
+
 def _low_altitude(h_ft, level):
     k = 0.177 + 0.000823 * h_ft
     sigma_w = 0.1 * WIND_20FT_KNOTS[level] * KNOT
@@ -115,7 +143,7 @@ def _low_altitude(h_ft, level):
 
 
 def _high_altitude(h_ft, level):
-    sigma = float(np.interp(h_ft, HIGH_ALTITUDE_FT, HIGH_ALTITUDE_SIGMA_FT_S[level])) * FT
+    sigma = interpolate(h_ft, HIGH_ALTITUDE_FT, HIGH_ALTITUDE_SIGMA_FT_S[level]) * FT
     L = 1750.0 * FT
     return {"sigma_u": sigma, "sigma_v": sigma, "sigma_w": sigma, "L_u": L, "L_v": L, "L_w": L}
 
@@ -229,10 +257,65 @@ def stationary_covariance(A, B, intensity=NOISE_INTENSITY):
     return 0.5 * (P + P.T)
 
 
-def _factor(S):
-    """L with L L^T = S for a symmetric positive semi-definite S (eigenvalues clipped at 0)."""
-    w, U = np.linalg.eigh(S)
-    return U * np.sqrt(np.clip(w, 0.0, None))
+# ---------------------------------------------------------------------- the sampled filters
+#: Largest number of doublings of :func:`stationary_covariance_doubling` (the filters settle in far fewer).
+MAX_DOUBLINGS = 200
+#: The doubling stops once every entry of the transition matrix is below this (its terms are then negligible).
+SETTLED = 1e-18
+
+
+def van_loan(A, B, step, intensity=NOISE_INTENSITY):
+    """(Ad, Qd) of x' = A x + B n over ``step`` s (n white of the given intensity), lists of lists.
+
+    Van Loan's method with :func:`models.plain_linalg.expm` (the native FMU repeats every operation):
+    Q = intensity (B B^T) (the sum over the noises in order, then the product), M = [[-A, Q], [0, A^T]] h
+    (each entry times h), F = e^M, Ad = F22^T, Qd = Ad F12, symmetrised as (Qd + Qd^T) / 2 entry by entry.
+    """
+    n, m = len(A), len(B[0])
+    Q = zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(m):
+                acc += B[i][k] * B[j][k]
+            Q[i][j] = intensity * acc
+    M = zeros(2 * n, 2 * n)
+    for i in range(n):
+        for j in range(n):
+            M[i][j] = -A[i][j] * step
+            M[i][n + j] = Q[i][j] * step
+            M[n + i][n + j] = A[j][i] * step
+    F = expm(M)
+    Ad = [[F[n + j][n + i] for j in range(n)] for i in range(n)]
+    Qd = matmul(Ad, [row[n:] for row in F[:n]])
+    return Ad, _symmetric(Qd)
+
+
+def _symmetric(S):
+    n = len(S)
+    return [[0.5 * (S[i][j] + S[j][i]) for j in range(n)] for i in range(n)]
+
+
+def stationary_covariance_doubling(A, B, intensity=NOISE_INTENSITY):
+    """The stationary state covariance P (lists of lists) by doubling, the same operations as the native FMU.
+
+    From (F, P) = :func:`van_loan` at the base step h0 = 0.5 / max_i |A_ii| (a quarter of the fastest
+    filter time constant, so that Van Loan's e^(-A h0) stays small), repeat P <- sym(F P F^T + P),
+    F <- F F (P is then the covariance after twice the time) until every |F_ij| < SETTLED; P is the
+    sum of the series F^k Qd F^kT, the solution of A P + P A^T + intensity B B^T = 0 (checked against
+    scipy's Lyapunov solver by the tests).
+    """
+    n = len(A)
+    h0 = 0.5 / max(abs(A[i][i]) for i in range(n))
+    F, P = van_loan(A, B, h0, intensity)
+    for _ in range(MAX_DOUBLINGS):
+        if max(abs(v) for row in F for v in row) < SETTLED:
+            return P
+        FP = matmul(F, P)
+        FPFt = matmul(FP, transpose(F))
+        P = _symmetric([[a + b for a, b in zip(ra, rb)] for ra, rb in zip(FPFt, P)])
+        F = matmul(F, F)
+    raise TurbulenceError(f"turbulence: the shaping filters do not settle within {MAX_DOUBLINGS} doublings")
 
 
 class DrydenGenerator:
@@ -244,29 +327,35 @@ class DrydenGenerator:
     altitude : float, m above ground
     level : str, one of LEVELS
     span : float, wing span, m
-    rng : numpy.random.Generator, the source of the initial state and of the driving noise
+    stream : :class:`models.random_stream.RandomStream`, the source of the initial state and of the
+        driving noise (anything with ``normals(n)`` returning n standard normal floats)
 
-    The initial state is a draw from the stationary distribution; each
-    :meth:`advance` uses the next draws of ``rng`` (the same generator seed
-    gives the same sequence for the same steps).
+    The initial state is L0 z with z the first 8 normals of ``stream`` and L0
+    the :func:`models.plain_linalg.cholesky` factor of the stationary
+    covariance (:func:`stationary_covariance_doubling`); each :meth:`advance`
+    by h is x <- Ad x + Ld n with the next 8 normals n, Ad and the factor Ld
+    of Qd from :func:`van_loan` (computed once per step size), the two
+    products summed separately and then added; the value is C x. Level
+    ``none`` draws nothing and gives zeros. Everything runs in plain floats
+    (:mod:`models.plain_linalg`), so the native environment FMU gives the
+    same bits.
     """
 
-    BLOCK = 1024
-
-    def __init__(self, airspeed, altitude, level, span, rng):
+    def __init__(self, airspeed, altitude, level, span, stream):
         self.params = dryden_parameters(altitude, level)
         self.level = level
-        self.rng = rng
+        self.stream = stream
         self._discrete = {}
         if level == "none":
             self.x = None
             self._value = [0.0] * 6
             return
-        self.A, self.B, self.C = dryden_state_space(airspeed, self.params, span)
-        self.x = _factor(stationary_covariance(self.A, self.B)) @ rng.standard_normal(self.A.shape[0])
-        self._value = (self.C @ self.x).tolist()
-        self._noise = None
-        self._k = self.BLOCK
+        A, B, C = dryden_state_space(airspeed, self.params, span)
+        self.A, self.B, self.C = A.tolist(), B.tolist(), C.tolist()
+        L0 = cholesky(stationary_covariance_doubling(self.A, self.B))
+        self.n = len(self.A)
+        self.x = matvec(L0, stream.normals(self.n))
+        self._value = matvec(self.C, self.x)
 
     def value(self):
         """The six gust components now, a list of floats (COMPONENTS order; zeros for level none)."""
@@ -280,15 +369,13 @@ class DrydenGenerator:
         if pair is None:
             if not (math.isfinite(step) and step > 0.0):
                 raise TurbulenceError(f"step: must be positive, got {step!r} s")
-            Ad, Qd = discretise(self.A, self.B, step)
-            pair = self._discrete[step] = (Ad, _factor(Qd))
+            Ad, Qd = van_loan(self.A, self.B, step)
+            pair = self._discrete[step] = (Ad, cholesky(Qd))
         Ad, Ld = pair
-        if self._k == self.BLOCK:
-            self._noise = self.rng.standard_normal((self.BLOCK, self.A.shape[0]))
-            self._k = 0
-        self.x = Ad @ self.x + Ld @ self._noise[self._k]
-        self._k += 1
-        self._value = (self.C @ self.x).tolist()
+        drift = matvec(Ad, self.x)
+        shock = matvec(Ld, self.stream.normals(self.n))
+        self.x = [a + b for a, b in zip(drift, shock)]
+        self._value = matvec(self.C, self.x)
         return self._value
 
     def series(self, n, step):

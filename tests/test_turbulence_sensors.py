@@ -6,6 +6,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.signal import welch
 
+from models.random_stream import RandomStream
 from models.sensors import SensorError, SensorModel
 from models.turbulence import (COMPONENTS, FT, KNOT, DrydenGenerator, TurbulenceError, dryden_parameters,
                                dryden_psd, dryden_state_space, stationary_covariance)
@@ -62,7 +63,7 @@ def test_welch_spectra_match_the_analytic_dryden_psds():
     dt, n, nperseg = 0.02, 2 ** 18, 2 ** 12        # 87 min of flight, segments of 82 s
     p = dryden_parameters(60.0, "moderate")
     V = 25.0
-    gen = DrydenGenerator(V, 60.0, "moderate", SPAN, np.random.default_rng(12345))
+    gen = DrydenGenerator(V, 60.0, "moderate", SPAN, RandomStream(12345, 1, 0))
     x = gen.series(n, dt)
     fs = 1.0 / dt
     k_segments = 2 * n // nperseg - 1
@@ -81,12 +82,12 @@ def test_welch_spectra_match_the_analytic_dryden_psds():
 
 
 def test_same_seed_same_turbulence_other_seed_other():
-    a = DrydenGenerator(25.0, 100.0, "light", SPAN, np.random.default_rng([5, 1])).series(500, 0.01)
-    b = DrydenGenerator(25.0, 100.0, "light", SPAN, np.random.default_rng([5, 1])).series(500, 0.01)
-    c = DrydenGenerator(25.0, 100.0, "light", SPAN, np.random.default_rng([6, 1])).series(500, 0.01)
+    a = DrydenGenerator(25.0, 100.0, "light", SPAN, RandomStream(5, 1, 0)).series(500, 0.01)
+    b = DrydenGenerator(25.0, 100.0, "light", SPAN, RandomStream(5, 1, 0)).series(500, 0.01)
+    c = DrydenGenerator(25.0, 100.0, "light", SPAN, RandomStream(6, 1, 0)).series(500, 0.01)
     assert np.array_equal(a, b)
     assert not np.allclose(a, c)
-    assert not DrydenGenerator(25.0, 100.0, "none", SPAN, np.random.default_rng(0)).series(10, 0.01).any()
+    assert not DrydenGenerator(25.0, 100.0, "none", SPAN, RandomStream(0, 1, 0)).series(10, 0.01).any()
 
 
 # ---------------------------------------------------------------------- wind in the plant
@@ -150,13 +151,13 @@ def test_gust_forces_are_those_of_the_relative_air_velocity(plant_and_trim):
 # ---------------------------------------------------------------------- sensors
 def test_sensor_noise_bias_quantisation_and_sample_and_hold():
     t = np.arange(0, 200.0, 0.01)
-    s = SensorModel("q", noise=0.01, bias=0.002, rng=np.random.default_rng(3))
+    s = SensorModel("q", noise=0.01, bias=0.002, stream=RandomStream(3, 2, 0))
     m = np.array([s.measure(ti, 0.5) for ti in t]) - 0.5
     assert m.mean() == pytest.approx(0.002, abs=4 * 0.01 / math.sqrt(t.size))
     assert m.std() == pytest.approx(0.01, rel=4 / math.sqrt(2 * t.size))
     assert abs(np.corrcoef(m[:-1], m[1:])[0, 1]) < 4 / math.sqrt(t.size)      # white
     # the same instant asked twice: the same noise draw
-    s2 = SensorModel("q", noise=0.01, rng=np.random.default_rng(3))
+    s2 = SensorModel("q", noise=0.01, stream=RandomStream(3, 2, 0))
     assert s2.measure(0.0, 1.0) == s2.measure(0.0, 1.0)
     q = SensorModel("h", quantum=0.25)
     assert [q.measure(i, v) for i, v in enumerate((0.1, 0.13, 0.38, -0.2))] == [0.0, 0.25, 0.5, -0.25]

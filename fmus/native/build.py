@@ -24,6 +24,9 @@ C_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "c")
 COMMON_SOURCES = ("runtime.h", "runtime.c", "plant.h", "plant.c", "linalg.h", "linalg.c")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+#: Sources beyond COMMON_SOURCES that a component's C file needs (by FMU key).
+COMPONENT_SOURCES = {"environment": ("random_stream.h", "random_stream.c"),
+                     "sensors": ("random_stream.h", "random_stream.c")}
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-fvisibility=default")
 
 
@@ -74,7 +77,7 @@ def build_native_fmu(spec, out_dir, described, fmi_version=2, provenance=None):
     desc = slave_description(spec, described)
     api = f"fmi{fmi_version}_api.c"
     sources = {}
-    for name in COMMON_SOURCES + (c_file, api):
+    for name in COMMON_SOURCES + COMPONENT_SOURCES.get(spec.key, ()) + (c_file, api):
         with open(os.path.join(C_DIR, name), "rb") as fh:
             sources[name] = fh.read()
     for name in FMI_HEADERS[fmi_version]:

@@ -355,6 +355,46 @@ def _plant_of(slave):
     return plant
 
 
+def environment_lines(desc):
+    """Constants of models/turbulence.py (chart, wind speeds, units, the algorithms' constants) and the value
+    references of the environment FMU; the C computes the filters from the run-time parameters."""
+    from models import plain_linalg, turbulence
+    from models.rigid_body import WIND_NAMES
+    levels = list(turbulence.LEVELS)
+    if levels != ["none", "light", "moderate", "severe"] or list(WIND_NAMES[:6]) != list(turbulence.COMPONENTS):
+        raise FmuBuildError(f"environment: levels {levels} and wind outputs {list(WIND_NAMES)}; the C (environment.c) "
+                            "implements none, light, moderate, severe and the gusts u, v, w, p, q, r first")
+    codes = ", ".join(f"{i} {name}" for i, name in enumerate(levels))
+    return [_define("ENV_FT", c_number(turbulence.FT)), _define("ENV_KNOT", c_number(turbulence.KNOT)),
+            _define("ENV_PI", c_number(math.pi)), _define("ENV_NOISE_INTENSITY", c_number(turbulence.NOISE_INTENSITY)),
+            _define("ENV_N_CHART", len(turbulence.HIGH_ALTITUDE_FT)),
+            c_array("double", "ENV_CHART_FT", turbulence.HIGH_ALTITUDE_FT),
+            c_array("double", "ENV_CHART_SIGMA_FT_S", [turbulence.HIGH_ALTITUDE_SIGMA_FT_S[lv] for lv in levels[1:]]),
+            c_array("double", "ENV_WIND_20FT_KNOTS", [turbulence.WIND_20FT_KNOTS[lv] for lv in levels[1:]]),
+            _define("ENV_TAYLOR_TERMS", plain_linalg.TAYLOR_TERMS),
+            _define("ENV_CHOLESKY_FLOOR", c_number(plain_linalg.CHOLESKY_FLOOR)),
+            _define("ENV_MAX_DOUBLINGS", turbulence.MAX_DOUBLINGS), _define("ENV_SETTLED", c_number(turbulence.SETTLED)),
+            f'static const char *const LEVEL_CODES = "{codes}";\n',
+            _define("VR_SEED", desc.vr("seed")), _define("VR_LEVEL", desc.vr("turbulence.level")),
+            _define("VR_AIRSPEED", desc.vr("turbulence.airspeed")),
+            _define("VR_ALTITUDE", desc.vr("turbulence.altitude")), _define("VR_SPAN", desc.vr("turbulence.span")),
+            _ints("VR_STEADY", [desc.vr(f"steady.{n}") for n in ("north", "east", "down")]),
+            _ints("VR_GUST", [desc.vr(f"wind.{n}") for n in WIND_NAMES[:6]]),
+            _ints("VR_WIND_STEADY", [desc.vr(f"wind.{n}") for n in WIND_NAMES[6:]])]
+
+
+def sensors_lines(desc):
+    """Names and value references of the sensors FMU (models.sensors.SENSED, FIELDS)."""
+    from models.sensors import FIELDS, SENSED
+    if list(FIELDS) != ["noise", "bias", "quantum", "period"]:
+        raise FmuBuildError(f"sensors: fields {list(FIELDS)}; the C (sensors.c) reads noise, bias, quantum, period")
+    names = ", ".join(f'"{n}"' for n in SENSED)
+    return [_define("N_SENSORS", len(SENSED)), f"static const char *const SENSOR_NAMES[{len(SENSED)}] = {{{names}}};\n",
+            _define("VR_SEED", desc.vr("seed")),
+            _ints("VR_FIELD", [[desc.vr(f"{n}.{f}") for f in FIELDS] for n in SENSED]),
+            _ints("VR_TRUE", [desc.vr(f"true.{n}") for n in SENSED]), _ints("VR_MEASURED", [desc.vr(n) for n in SENSED])]
+
+
 GENERATORS = {
     "aircraft": ("aircraft.c", aircraft_lines),
     "fault_injector": ("fault_injector.c", fault_injector_lines),
@@ -364,4 +404,6 @@ GENERATORS = {
     "envelope_controller": ("envelope.c", envelope_lines),
     "lateral_controller": ("lateral.c", lateral_lines),
     "fdi_full_bank": ("full_bank.c", full_bank_lines),
+    "environment": ("environment.c", environment_lines),
+    "sensors": ("sensors.c", sensors_lines),
 }

@@ -4,8 +4,10 @@ Outputs the aircraft FMU's wind inputs (connect ``wind.<x>`` to
 ``wind.<x>``). The turbulence is :class:`models.turbulence.DrydenGenerator`
 (MIL-F-8785C forms and intensities), with its filters fixed at the flight
 condition given as parameters; the random numbers come from ``seed``
-(numpy PCG64 seeded with ``[seed, 1]``): the same seed and steps give the
-same outputs, bit for bit.
+(the project's generator :class:`models.random_stream.RandomStream`,
+xoshiro256**, on the stream ``(seed, 1, 0)``): the same seed and steps
+give the same outputs, bit for bit, and the native environment FMU gives
+the same.
 
 Parameters
 ----------
@@ -26,12 +28,11 @@ start time (a draw from the stationary distribution), after
 """
 from fmus.pythonfmu.slave_base import ProjectSlave
 
-import numpy as np
+import math
 
+from models.random_stream import ENVIRONMENT_STREAM, RandomStream
 from models.rigid_body import WIND_NAMES, WIND_UNITS
 from models.turbulence import LEVELS, DrydenGenerator, TurbulenceError
-
-ENVIRONMENT_STREAM = 1       # the second entry of the seed sequence of this FMU's random numbers
 LEVEL_CODES = ", ".join(f"{i} {name}" for i, name in enumerate(LEVELS))
 STEADY = ("north", "east", "down")
 
@@ -75,17 +76,18 @@ class EnvironmentFmu(ProjectSlave):
         return lambda: self.steady[k - 6]
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         seed, level = self.config["seed"], self.config["level"]
         if seed < 0:
             self.fail_setup(f"seed: must be >= 0, got {seed}")
         if not 0 <= level < len(LEVELS):
             self.fail_setup(f"turbulence.level: {level} is not one of {LEVEL_CODES}")
         for k, name in enumerate(STEADY):
-            if not np.isfinite(self.steady[k]):
+            if not math.isfinite(self.steady[k]):
                 self.fail_setup(f"steady.{name}: {self.steady[k]!r} is not finite")
         try:
             self.generator = DrydenGenerator(self.config["airspeed"], self.config["altitude"], LEVELS[level],
-                                             self.config["span"], np.random.default_rng([seed, ENVIRONMENT_STREAM]))
+                                             self.config["span"], RandomStream(seed, ENVIRONMENT_STREAM, 0))
         except TurbulenceError as err:
             self.fail_setup(str(err))
         self.gust = self.generator.value()

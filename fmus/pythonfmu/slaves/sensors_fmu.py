@@ -10,9 +10,10 @@ communication point (direct feedthrough), with the parameters
 noise, the signal's unit, default 0), ``<signal>.bias`` (default 0),
 ``<signal>.quantum`` (resolution, 0: none), ``<signal>.period`` (s, sample
 period, 0: every communication point; a slower sensor holds its last
-sample). Sensor i draws its noise from numpy's PCG64 seeded with
-``[seed, 2, i]``: the same seed gives the same measurements, bit for bit,
-whatever the other sensors do.
+sample). Sensor i draws its noise from the project's generator
+(:class:`models.random_stream.RandomStream`, xoshiro256**) on the stream
+``(seed, 2, i)``: the same seed gives the same measurements, bit for bit,
+whatever the other sensors do, and the native sensors FMU gives the same.
 
 The time is t0 + n h for a constant step h (as the master computes its
 points), so sample times fall on communication points exactly. Bad
@@ -21,11 +22,8 @@ input fails the step.
 """
 from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
-import numpy as np
-
+from models.random_stream import SENSORS_STREAM, RandomStream
 from models.sensors import FIELDS, SENSED, SENSED_UNITS, SensorError, SensorModel
-
-SENSORS_STREAM = 2
 FIELD_TEXT = {"noise": "1-sigma white noise", "bias": "constant bias", "quantum": "resolution (0: none)",
               "period": "sample period (0: every communication point)"}
 
@@ -75,12 +73,13 @@ class SensorsFmu(ProjectSlave):
         self.n_steps = 0
 
     def exit_initialization_mode(self):
+        self.check_parameters_finite()
         if self.seed < 0:
             self.fail_setup(f"seed: must be >= 0, got {self.seed}")
         sensors = []
         for i, name in enumerate(SENSED):
             try:
-                sensors.append(SensorModel(name, rng=np.random.default_rng([self.seed, SENSORS_STREAM, i]),
+                sensors.append(SensorModel(name, stream=RandomStream(self.seed, SENSORS_STREAM, i),
                                            **self.settings[name]))
             except SensorError as err:
                 self.fail_setup(str(err))

@@ -1,0 +1,28 @@
+/* The project's pseudo-random numbers in C: the twin of models/random_stream.py (see its text for the rules).
+ *
+ * SplitMix64 (seeding) and xoshiro256** 1.0 (Blackman and Vigna); a stream (seed, stream, index) has the
+ * key m(m(m(seed) ^ stream) ^ index), m(x) the first SplitMix64 output from state x, and the xoshiro
+ * state of the first four SplitMix64 outputs from the key. Uniform doubles from the top 53 bits, standard
+ * normals by Marsaglia's polar method with both numbers of each pair used in order. Python and C give the
+ * same numbers bit for bit (tests/test_random_stream.py). */
+#ifndef NATIVE_RANDOM_STREAM_H
+#define NATIVE_RANDOM_STREAM_H
+
+#include <stdint.h>
+
+#define RS_ENVIRONMENT_STREAM 1u      /* models.random_stream.ENVIRONMENT_STREAM */
+#define RS_SENSORS_STREAM 2u          /* models.random_stream.SENSORS_STREAM */
+
+typedef struct {
+    uint64_t s[4];          /* xoshiro256** state */
+    double spare;           /* the second normal of the last pair */
+    int has_spare;
+} RandomStream;
+
+uint64_t rs_splitmix64(uint64_t *state);                  /* one SplitMix64 step: advances *state, returns the output */
+void rs_init(RandomStream *r, uint64_t seed, uint64_t stream, uint64_t index);
+uint64_t rs_next_u64(RandomStream *r);                    /* xoshiro256** output */
+double rs_uniform(RandomStream *r);                       /* [0, 1) */
+double rs_normal(RandomStream *r);                        /* standard normal */
+
+#endif

@@ -1,0 +1,124 @@
+/* Native sensors FMU: noise, bias, quantisation and sample-and-hold on the measured signals, the twin of
+ * fmus/pythonfmu/slaves/sensors_fmu.py and models/sensors.py SensorModel (the same variables, value
+ * references and start values, the same numbers: sensor i draws from random_stream.c's stream
+ * (seed, RS_SENSORS_STREAM, i), one normal per sample, as the Python sensor does). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "runtime.h"
+#include "random_stream.h"
+#include "model_data.h"
+
+static const char *FIELD_NAMES[4] = {"noise", "bias", "quantum", "period"};
+
+typedef struct {
+    double noise, bias, quantum, period;
+    double t0;
+    int has_sample;            /* a sample taken since the reset (Python: sample_key is not None) */
+    double sample_key, sample_time, sample_noise, held;
+    RandomStream stream;
+} Sensor;
+
+typedef struct {
+    Sensor sensors[N_SENSORS];
+    double time, t_start, last_step;
+    long n_steps;
+    int has_last_step;
+} Sensors;
+
+int model_instantiate(Instance *inst)
+{
+    inst->model = calloc(1, sizeof(Sensors));
+    return inst->model ? 0 : 1;
+}
+
+void model_free(Instance *inst) { free(inst->model); inst->model = NULL; }
+void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Sensors)); }
+
+void model_setup_experiment(Instance *inst, double start_time)
+{
+    Sensors *s = (Sensors *)inst->model;
+    s->time = s->t_start = start_time;
+    s->n_steps = 0;
+}
+
+/* SensorModel.measure */
+static double measure(Sensor *c, double t, double value)
+{
+    double key = c->period > 0.0 ? floor((t - c->t0) / c->period + 1e-9) : t;
+    double m;
+    if (!c->has_sample || key != c->sample_key) {
+        c->has_sample = 1;
+        c->sample_key = key;
+        c->sample_time = t;
+        c->sample_noise = c->noise > 0.0 ? c->noise * rs_normal(&c->stream) : 0.0;
+    } else if (t != c->sample_time) {
+        return c->held;
+    }
+    m = value + c->bias + c->sample_noise;
+    if (c->quantum > 0.0) m = c->quantum * rint(m / c->quantum);     /* ties to even, as Python's round */
+    c->held = m;
+    return m;
+}
+
+void model_outputs(Instance *inst)
+{
+    Sensors *s = (Sensors *)inst->model;
+    int i;
+    for (i = 0; i < N_SENSORS; i++) {
+        double value = inst->v[VR_TRUE[i]];
+        /* before exitInitializationMode the sensors are ideal (the slave's default SensorModels) */
+        inst->v[VR_MEASURED[i]] = inst->mode == MODE_STEP ? measure(&s->sensors[i], s->time, value) : value;
+    }
+}
+
+int model_exit_initialization(Instance *inst)
+{
+    Sensors *s = (Sensors *)inst->model;
+    double seed = inst->v[VR_SEED];
+    int i, f;
+    if (seed < 0.0) {
+        rt_log(inst, ST_ERROR, "seed: must be >= 0, got %.0f", seed);
+        return ST_ERROR;
+    }
+    for (i = 0; i < N_SENSORS; i++) {
+        Sensor *c = &s->sensors[i];
+        double field[4];
+        for (f = 0; f < 4; f++) {
+            field[f] = inst->v[VR_FIELD[i][f]];
+            if (!isfinite(field[f]) || (f != 1 && field[f] < 0.0)) {
+                char value[40];
+                rt_format_double(value, sizeof value, field[f]);
+                rt_log(inst, ST_ERROR, "%s.%s: must be finite%s, got %s", SENSOR_NAMES[i], FIELD_NAMES[f],
+                       f == 1 ? "" : " and >= 0", value);
+                return ST_ERROR;
+            }
+        }
+        memset(c, 0, sizeof *c);
+        c->noise = field[0];
+        c->bias = field[1];
+        c->quantum = field[2];
+        c->period = field[3];
+        c->t0 = s->time;                 /* reset(self.time) */
+        rs_init(&c->stream, (uint64_t)seed, RS_SENSORS_STREAM, (uint64_t)i);
+    }
+    return ST_OK;
+}
+
+int model_do_step(Instance *inst, double t, double h)
+{
+    Sensors *s = (Sensors *)inst->model;
+    (void)inst;
+    /* with a constant step h the time is t_start + n h (as the master computes its points) */
+    if (s->has_last_step && h == s->last_step) {
+        s->n_steps += 1;
+    } else {
+        s->n_steps = 1;
+        s->t_start = t;
+    }
+    s->last_step = h;
+    s->has_last_step = 1;
+    s->time = s->t_start + (double)s->n_steps * h;
+    return ST_OK;
+}

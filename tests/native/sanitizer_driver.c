@@ -4,9 +4,9 @@
  * from its variable table (VARS): every Real input at its start value plus a small sinusoid, every Integer
  * and Boolean input at its start value.
  *
- *     driver STEPS CYCLES
+ *     driver STEPS CYCLES [NAME=VALUE ...]
  *
- * runs STEPS communication steps of 0.01 s (the "60 s scenario": 6000), one NaN input step (must be
+ * sets the named parameters (Real or Integer) in initialisation mode, runs STEPS communication steps of 0.01 s (the "60 s scenario": 6000), one NaN input step (must be
  * Discard) at the end, then CYCLES instantiate / initialise / step / free cycles; exit status 0 when every
  * call returned what it should.
  */
@@ -28,6 +28,30 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     if (status >= fmi2Error) n_errors_logged++;
 }
 
+static int n_settings;
+static char **settings;             /* NAME=VALUE */
+
+/* the parameter settings; 0 ok, 1 unknown name or refused */
+static int set_parameters(fmi2Component c)
+{
+    int k, i;
+    for (k = 0; k < n_settings; k++) {
+        const char *eq = strchr(settings[k], '=');
+        size_t len = eq ? (size_t)(eq - settings[k]) : 0;
+        for (i = 0; i < N_VARS; i++)
+            if (strlen(VARS[i].name) == len && strncmp(VARS[i].name, settings[k], len) == 0) break;
+        if (!eq || i == N_VARS) { fprintf(stderr, "no variable %s\n", settings[k]); return 1; }
+        {
+            fmi2ValueReference vr = (fmi2ValueReference)i;
+            double v = atof(eq + 1);
+            fmi2Integer n = (fmi2Integer)v;
+            if (VARS[i].type == VT_REAL ? fmi2SetReal(c, &vr, 1, &v) != fmi2OK
+                                        : fmi2SetInteger(c, &vr, 1, &n) != fmi2OK) return 1;
+        }
+    }
+    return 0;
+}
+
 static fmi2Component start(void)
 {
     static fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
@@ -36,6 +60,7 @@ static fmi2Component start(void)
     if (!c) return NULL;
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK) return NULL;
     if (fmi2EnterInitializationMode(c) != fmi2OK) return NULL;
+    if (set_parameters(c)) return NULL;
     if (fmi2ExitInitializationMode(c) != fmi2OK) return NULL;
     return c;
 }
@@ -75,7 +100,10 @@ static int read_outputs(fmi2Component c)
 int main(int argc, char **argv)
 {
     int steps = argc > 1 ? atoi(argv[1]) : 6000, cycles = argc > 2 ? atoi(argv[2]) : 100, k, n, i;
-    fmi2Component c = start();
+    fmi2Component c;
+    n_settings = argc > 3 ? argc - 3 : 0;
+    settings = argv + 3;
+    c = start();
     if (!c) { fprintf(stderr, "instantiate/initialise failed\n"); return 1; }
     for (k = 0; k < steps; k++) {
         double t = 0.01 * k;

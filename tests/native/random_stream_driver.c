@@ -1,0 +1,32 @@
+/* Test driver of fmus/native/c/random_stream.c (tests/test_random_stream.py): prints, one a line,
+ *
+ *     driver SEED STREAM INDEX N
+ *
+ * N raw xoshiro256** outputs (hexadecimal) of stream (SEED, STREAM, INDEX), then N uniforms and N
+ * normals of a fresh stream (SEED, STREAM, INDEX) in C99's exact hexadecimal floating format (%a). */
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "random_stream.h"
+
+int main(int argc, char **argv)
+{
+    RandomStream r;
+    uint64_t seed, stream, index;
+    long n, k;
+    if (argc != 5) {
+        fprintf(stderr, "usage: driver SEED STREAM INDEX N\n");
+        return 2;
+    }
+    seed = strtoull(argv[1], NULL, 10);
+    stream = strtoull(argv[2], NULL, 10);
+    index = strtoull(argv[3], NULL, 10);
+    n = atol(argv[4]);
+    rs_init(&r, seed, stream, index);
+    for (k = 0; k < n; k++) printf("%016" PRIx64 "\n", rs_next_u64(&r));
+    rs_init(&r, seed, stream, index);
+    for (k = 0; k < n; k++) printf("%a\n", rs_uniform(&r));
+    for (k = 0; k < n; k++) printf("%a\n", rs_normal(&r));
+    return 0;
+}

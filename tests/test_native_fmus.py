@@ -23,7 +23,7 @@ from fmu_test_support import ARTIFACTS, REPO, SingleFmu, assert_step_fails_namin
 
 SCENARIOS = sorted(glob.glob(os.path.join(REPO, "harness", "scenarios", "*.toml")))
 FMU_NAMES = ("AircraftFmu", "FaultInjectorFmu", "HinfControllerFmu", "GainScheduledControllerFmu", "FdiFilterBankFmu",
-             "EnvelopeControllerFmu", "LateralControllerFmu", "FdiFullBankFmu")
+             "EnvelopeControllerFmu", "LateralControllerFmu", "FdiFullBankFmu", "EnvironmentFmu", "SensorsFmu")
 REL_TOL = 1e-9
 
 
@@ -75,30 +75,34 @@ def test_native_loop_equals_pythonfmu_loop(scenario):
 
 
 def test_a_scenario_needing_an_fmu_the_native_folder_lacks_is_refused_naming_it(tmp_path):
-    """The environment FMU has no C yet: the build lists it as skipped, and harness run --fmus of the native
-    folder refuses a scenario with wind (exit 2, one line naming the component), building nothing into it."""
-    import json as _json
-    folder = built_native_fmus(2)
-    manifest = _json.load(open(os.path.join(folder, "build_manifest.json")))
-    assert manifest["backend"] == "native" and "environment" in manifest["skipped"]
+    """A native folder without the environment FMU (its build's other FMUs and manifest): harness run --fmus
+    of it refuses a scenario with wind (exit 2, one line naming the component), building nothing into it."""
+    folder = tmp_path / "native"
+    folder.mkdir()
+    for name in os.listdir(built_native_fmus(2)):
+        if name != "EnvironmentFmu.fmu":
+            shutil.copy(os.path.join(built_native_fmus(2), name), folder / name)
     scenario = tmp_path / "windy.toml"
     scenario.write_text(open(os.path.join(REPO, "harness", "scenarios", "nominal.toml")).read()
                         + '\n[wind]\nturbulence = "light"\n')
     env = dict(os.environ, PYTHONPATH=REPO)
     proc = subprocess.run([sys.executable, "-m", "harness", "run", str(scenario),
-                           "--fmus", folder, "-o", str(tmp_path / "out"), "-q"], capture_output=True, text=True,
+                           "--fmus", str(folder), "-o", str(tmp_path / "out"), "-q"], capture_output=True, text=True,
                           env=env, cwd=REPO)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "environment: the scenario needs EnvironmentFmu.fmu" in lines[0], proc.stderr
-    assert not os.path.exists(os.path.join(folder, "EnvironmentFmu.fmu"))
+    assert not os.path.exists(folder / "EnvironmentFmu.fmu")
 
 
-def test_native_build_of_a_component_without_c_is_one_line_error(tmp_path):
-    from fmus.components import FmuBuildError
-    from fmus.build import build_fmus
-    with pytest.raises(FmuBuildError, match="^only: no sensors FMU for faser: the native backend has no C"):
-        build_fmus(str(tmp_path), ARTIFACTS, only=["sensors"], log=None, backend="native")
+def test_the_native_backend_covers_every_fmu_and_builds_all_of_them():
+    """Every FMU spec has C (fmus.native.build.not_covered is None for each), and the build skips nothing."""
+    from fmus.components import FMU_SPECS
+    from fmus.native.build import not_covered
+    assert [s.key for s in FMU_SPECS if not_covered(s)] == []
+    manifest = json.load(open(os.path.join(built_native_fmus(2), "build_manifest.json")))
+    assert manifest["backend"] == "native" and not manifest.get("skipped")
+    assert {"environment", "sensors"} <= set(manifest["fmus"])
 
 
 @pytest.mark.parametrize("channel,kind", [("right_aileron", "stuck"), ("thrust", "loss_of_effectiveness")])
@@ -352,14 +356,25 @@ def test_fmi3_fault_injector_simulated_by_fmpy_switches_on_the_communication_poi
     assert np.all(res["thrust.effectiveness"] == 1.0)
 
 
+#: Parameters the sanitizer runs set (the environment's and sensors' defaults would leave their C idle).
+SANITIZER_PARAMETERS = {
+    "EnvironmentFmu": ["seed=5", "turbulence.level=3", "turbulence.airspeed=25", "turbulence.altitude=400",
+                       "turbulence.span=1.9", "steady.north=2"],
+    "SensorsFmu": ["seed=9", "q.noise=0.001", "q.bias=0.01", "h.noise=0.3", "h.quantum=0.1", "h.period=0.1",
+                   "V.noise=0.1", "V.period=0.05", "thrust.quantum=0.5"],
+}
+
+
 @pytest.mark.parametrize("aircraft,name", [("faser", "AircraftFmu"), ("faser", "FdiFilterBankFmu"),
                                            ("faser", "FdiFullBankFmu"), ("faser", "EnvelopeControllerFmu"),
-                                           ("faser", "LateralControllerFmu"), ("b747", "FdiFilterBankFmu")])
+                                           ("faser", "LateralControllerFmu"), ("b747", "FdiFilterBankFmu"),
+                                           ("faser", "EnvironmentFmu"), ("faser", "SensorsFmu")])
 def test_native_c_clean_under_address_and_undefined_behaviour_sanitizers(aircraft, name):
     """The FMU's own sources, compiled with -fsanitize=address,undefined (no recovery) and driven through its
     FMI 2.0 functions by tests/native/sanitizer_driver.c: a 60 s run at 100 Hz (inputs moving about their
-    start values, a loss of effectiveness on the aircraft from 20 to 40 s), one NaN step (Discard) and 100
-    instantiate / initialise / step / free cycles."""
+    start values, a loss of effectiveness on the aircraft from 20 to 40 s; severe turbulence, sensor noise,
+    quantisation and sample and hold by SANITIZER_PARAMETERS), one NaN step (Discard; FMUs with inputs) and
+    100 instantiate / initialise / step / free cycles."""
     import xml.etree.ElementTree as ET
     driver = os.path.join(REPO, "tests", "native", "sanitizer_driver.c")
     with zipfile.ZipFile(os.path.join(built_native_fmus(2, aircraft), name + ".fmu")) as z, \
@@ -374,7 +389,8 @@ def test_native_c_clean_under_address_and_undefined_behaviour_sanitizers(aircraf
                               cwd=src, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
         env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
-        run = subprocess.run([exe, "6000", "100"], capture_output=True, text=True, env=env, timeout=300)
+        run = subprocess.run([exe, "6000", "100", *SANITIZER_PARAMETERS.get(name, [])], capture_output=True,
+                             text=True, env=env, timeout=300)
     assert run.returncode == 0 and run.stdout.startswith("ok: 6000 steps, 100 cycles"), run.stderr[-2000:]
     assert "runtime error" not in run.stderr and "Sanitizer" not in run.stderr, run.stderr[-2000:]
 

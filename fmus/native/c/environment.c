@@ -103,7 +103,8 @@ static void expm(Environment *s, double M[NM][NM], double E[NM][NM])
     }
 }
 
-static void cholesky(const double S[NX][NX], double L[NX][NX])
+/* (S not const: ISO C99 has no implicit qualifier conversion of array pointers) */
+static void cholesky(double S[NX][NX], double L[NX][NX])
 {
     int i, j, k;
     memset(L, 0, sizeof(double) * NX * NX);

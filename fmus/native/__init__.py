@@ -15,8 +15,9 @@ FMU (``sources/``, and ``sources/buildDescription.xml`` for FMI 3.0).
                     (``aircraft.c``, ``fault_injector.c``,
                     ``lti_controller.c``, ``envelope.c``,
                     ``gain_scheduled.c``, ``lateral.c``, ``filter_bank.c``,
-                    ``full_bank.c``; no environment or sensors yet: a
-                    build skips them, :func:`build.not_covered`)
+                    ``full_bank.c``, ``environment.c``, ``sensors.c``;
+                    the last two with ``random_stream.{h,c}``, the twin of
+                    ``models/random_stream.py``)
 ``description.py``  the variables of each FMU, read from its pythonfmu
                     slave's description (one description: names, value
                     references, units, causality, start values and

@@ -33,6 +33,7 @@ import math
 from models.random_stream import ENVIRONMENT_STREAM, RandomStream
 from models.rigid_body import WIND_NAMES, WIND_UNITS
 from models.turbulence import LEVELS, DrydenGenerator, TurbulenceError
+
 LEVEL_CODES = ", ".join(f"{i} {name}" for i, name in enumerate(LEVELS))
 STEADY = ("north", "east", "down")
 

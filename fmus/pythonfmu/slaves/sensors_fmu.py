@@ -24,6 +24,7 @@ from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
 from models.random_stream import SENSORS_STREAM, RandomStream
 from models.sensors import FIELDS, SENSED, SENSED_UNITS, SensorError, SensorModel
+
 FIELD_TEXT = {"noise": "1-sigma white noise", "bias": "constant bias", "quantum": "resolution (0: none)",
               "period": "sample period (0: every communication point)"}
 

@@ -60,7 +60,9 @@ def test_welch_spectra_match_the_analytic_dryden_psds():
     be within 4 of those standard deviations of 1 (plus 2 % for the
     remaining bias of the window's leakage).
     """
-    dt, n, nperseg = 0.02, 2 ** 18, 2 ** 12        # 87 min of flight, segments of 82 s
+    # 87 min of flight, segments of 82 s (sampled at 25 Hz: the highest band, to 50 rad/s, stays below the
+    # Nyquist frequency of 78.5 rad/s; half the samples of 50 Hz for the same record, segments and K)
+    dt, n, nperseg = 0.04, 2 ** 17, 2 ** 11
     p = dryden_parameters(60.0, "moderate")
     V = 25.0
     gen = DrydenGenerator(V, 60.0, "moderate", SPAN, RandomStream(12345, 1, 0))

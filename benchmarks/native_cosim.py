@@ -6,7 +6,8 @@
 Prints, side by side, for the scenario (default: the library's default fault scenario, 120 s at 100 Hz):
 
 * the harness (fmpy master) through the native FMI 2.0 FMUs (``python -m fmus build --backend native``,
-  built into ``--native-fmus`` when missing), best of ``--repeat`` runs;
+  built into ``--native-fmus`` when missing), best of ``--repeat`` runs, and through the native FMI 3.0
+  FMUs (``--fmi-version 3``, ``--native3-fmus``);
 * the harness through the pythonfmu FMUs (``--fmus``, built when missing), best of ``--repeat``;
 * python-control's ``nlsys`` loop of the same closed loop (:func:`cosim.python_control_loop`);
 * the native FMUs in ``benchmarks/c_master.c``, a small FMI 2.0 master in C (compiled here with the
@@ -43,7 +44,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 TYPE_CODES = {"Real": 0, "Integer": 1, "Enumeration": 1, "Boolean": 2}
 
 
-def ensure_fmus(folder, backend):
+def ensure_fmus(folder, backend, fmi_version=2):
     from fmus.build import build_fmus
     from fmus.components import FMU_SPECS, specs_for_aircraft
     specs, _ = specs_for_aircraft(list(FMU_SPECS), "faser")
@@ -53,7 +54,8 @@ def ensure_fmus(folder, backend):
     names = [f"{s.model_identifier}.fmu" for s in specs]
     if not all(os.path.isfile(os.path.join(folder, n)) for n in names):
         print(f"building the {backend} FMUs into {folder}")
-        build_fmus(folder, backend=backend, log=None)
+        kwargs = {"fmi_version": fmi_version} if backend == "native" else {}
+        build_fmus(folder, backend=backend, log=None, **kwargs)
 
 
 def write_c_plan(scenario, fmu_dir, path):
@@ -139,6 +141,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scenario", default=os.path.join(REPO, "harness", "scenarios", "default.toml"))
     p.add_argument("--native-fmus", default=os.path.join(REPO, "build", "fmus_native"))
+    p.add_argument("--native3-fmus", default=os.path.join(REPO, "build", "fmus_native3"),
+                   help="native FMI 3.0 FMUs")
     p.add_argument("--fmus", default=os.path.join(REPO, "build", "fmus"), help="pythonfmu FMUs")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--no-python-control", action="store_true")
@@ -146,11 +150,14 @@ def main(argv=None):
     sc = load_scenario(args.scenario)
     repeat = max(1, args.repeat)
     ensure_fmus(args.native_fmus, "native")
+    ensure_fmus(args.native3_fmus, "native", fmi_version=3)
     ensure_fmus(args.fmus, "pythonfmu")
     print(f"scenario {sc.name}: {sc.stop_time:g} s at {1 / sc.step_size:g} Hz ({sc.n_steps} communication steps)")
     rows = []
     s_c, cols_c, data_c = harness_run(sc, args.native_fmus, repeat)
     rows.append(("native FMUs, fmpy master", s_c["wall_time_s"], s_c["cpu_time_s"]))
+    s_3, cols_3, data_3 = harness_run(sc, args.native3_fmus, repeat)
+    rows.append(("native FMI 3.0 FMUs, fmpy master", s_3["wall_time_s"], s_3["cpu_time_s"]))
     s_py, cols_py, data_py = harness_run(sc, args.fmus, repeat)
     rows.append(("pythonfmu FMUs, fmpy master", s_py["wall_time_s"], s_py["cpu_time_s"]))
     if not args.no_python_control:
@@ -173,6 +180,8 @@ def main(argv=None):
     print(f"C master vs harness at the last point ({len(final)} signals): largest relative difference {worst:.3g}")
     dv = np.abs(data_c[:, cols_c.index("V")] - data_py[:, cols_py.index("V")]).max()
     print(f"native vs pythonfmu harness runs: max |dV| = {dv:.3g} m/s")
+    same = cols_3 == cols_c and np.array_equal(data_3, data_c)
+    print(f"native FMI 3.0 vs FMI 2.0 harness runs: {'identical' if same else 'DIFFERENT'}")
 
 
 if __name__ == "__main__":

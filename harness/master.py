@@ -521,7 +521,8 @@ class Master:
             order = [instances[name] for name in self.plan.order]
             steps = [inst.loop_call(inst.step_call, None, None, *inst.step_args) for inst in order]
             step_calls = [(f, args[0], args[3:], name, inst) for f, args, name, inst in steps]
-            fmi3 = [inst for inst in order if inst.version == 3]
+            # FMI 3.0 steps: (terminateSimulation, earlyReturn, instance), checked after every step
+            fmi3 = [(inst.step_flags[1], inst.step_flags[2], inst) for inst in order if inst.version == 3]
             logs = [(b.log, b.row_bytes, b.values) for b in buffers]
             # initialisation mode: every connected input gets its value at t_0, in dependency order
             stage = "initialisation mode"
@@ -603,9 +604,10 @@ class Master:
                         if code > 1:
                             current = inst.name
                             raise FmiCallError(name, code)
-                for inst in fmi3:
-                    current = inst.name
-                    inst.check_step_flags()
+                for terminate, early, inst in fmi3:
+                    if terminate.value or early.value:
+                        current = inst.name
+                        inst.check_step_flags()
                 if progress is not None and (k + 1) % update_every == 0:
                     progress.update(update_every)
                 if self.interrupted:

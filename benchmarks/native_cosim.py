@@ -18,8 +18,9 @@ Prints, side by side, for the scenario (default: the library's default fault sce
 
 Targets (issue 14): native >= 500x real time through the fmpy master, >= 5000x in a C host.
 
-Measured (2-core shared machine, one run, best of 5): fmpy master 324x (30.9 us per step), pythonfmu
-52x, python-control 15x, C master 5820x (1.72 us per step; 2563x, 3.9 us, before the C was made faster).
+Measured (2-core shared machine, one run, best of 5): fmpy master 892x (11.2 us per step; 799x through
+the FMI 3.0 FMUs; 305x, 32.8 us, before harness/master.py was changed), pythonfmu 61x, python-control
+16x, C master 5837x (1.7 us per step; 2563x, 3.9 us, before the C was made faster).
 
 Where the time goes in the C master (``perf record -F 20000`` of ``c_master PLAN``, shares of the
 stepping loop's samples): aircraft 37 %, filter bank 27 %, libm 18 % (pow 8 %: the ISA pressure, the

@@ -1,7 +1,8 @@
 """The project's pseudo-random numbers: one small published generator, the same in Python and in C.
 
 The environment (turbulence) and sensors FMUs of both backends draw from
-this generator, so that a pythonfmu FMU and its native (C) twin
+this generator (the turbulence a stream's successive normals, the sensors
+counter-based draws, below), so that a pythonfmu FMU and its native (C) twin
 (``fmus/native/c/random_stream.{h,c}``, written to the same rules) give the
 same numbers, bit for bit.
 
@@ -26,6 +27,23 @@ with ``m(x)`` the first SplitMix64 output from state ``x``; the xoshiro
 state is the first four SplitMix64 outputs from state ``k`` (the authors'
 recommended seeding; four outputs of the bijective mixer cannot all be 0).
 
+Counter-based draws (the sensors)
+---------------------------------
+A sensor's noise must not depend on how often a host reads the FMU, so
+its samples are not the successive normals of one stream: sample ``c``
+of stream (seed, stream, index), ``c`` an integer in [0, 2^64) (the
+*counter*), is the first normal of a fresh xoshiro256** state whose
+SplitMix64 seed is ``m(k ^ c)``, ``k`` the stream's key above (the state
+is the first four SplitMix64 outputs from ``m(k ^ c)``, as for a stream;
+the second normal of the polar pair is discarded). So each draw is a
+pure function of (seed, stream, index, counter) (:func:`counter_normal`),
+``m`` being a bijection distinct counters give distinct states, and the
+draws of a stream's counters are independent standard normals as far
+as the tests can tell (tests/test_random_stream.py). A real number ``x``
+is made a counter by :func:`float_counter`: the IEEE-754 binary64 bits of
+``x + 0.0`` as an unsigned integer (``+ 0.0`` makes -0.0 and +0.0 one
+counter), exact in Python (``struct``) and C (``memcpy``).
+
 Numbers drawn
 -------------
 * uniform double in [0, 1): the top 53 bits of the next output,
@@ -39,6 +57,7 @@ Numbers drawn
   same machine).
 """
 import math
+import struct
 
 MASK64 = (1 << 64) - 1
 GOLDEN_GAMMA = 0x9E3779B97F4A7C15
@@ -64,6 +83,41 @@ def stream_key(seed, stream, index):
     key = splitmix64(seed)[1]
     key = splitmix64(key ^ stream)[1]
     return splitmix64(key ^ index)[1]
+
+
+def float_counter(x):
+    """The counter of a real number x: the IEEE-754 binary64 bits of ``x + 0.0``, int in [0, 2^64)."""
+    return struct.unpack("<Q", struct.pack("<d", float(x) + 0.0))[0]
+
+
+def _state_words(key):
+    """The xoshiro256** state of SplitMix64 seed ``key``: its first four outputs (list of 4 ints)."""
+    words = []
+    for _ in range(4):
+        key, out = splitmix64(key)
+        words.append(out)
+    return words
+
+
+def counter_normal(key, counter):
+    """The standard normal of sample ``counter`` of the stream whose key is ``key`` (see the module text).
+
+    Parameters
+    ----------
+    key : int in [0, 2^64), the stream's key, :func:`stream_key` (seed, stream, index)
+    counter : int in [0, 2^64), the sample's counter
+
+    Returns
+    -------
+    float, the first normal (polar method) of the xoshiro256** state seeded from ``m(key ^ counter)``
+    """
+    bits = Xoshiro256StarStar(_state_words(splitmix64(key ^ counter)[1]))
+    while True:
+        u = 2.0 * ((bits.next_u64() >> 11) * TWO_POW_M53) - 1.0
+        v = 2.0 * ((bits.next_u64() >> 11) * TWO_POW_M53) - 1.0
+        s = u * u + v * v
+        if 0.0 < s < 1.0:
+            return u * math.sqrt(-2.0 * math.log(s) / s)
 
 
 class Xoshiro256StarStar:
@@ -104,12 +158,7 @@ class RandomStream:
     """
 
     def __init__(self, seed, stream=0, index=0):
-        state = stream_key(seed, stream, index)
-        words = []
-        for _ in range(4):
-            state, out = splitmix64(state)
-            words.append(out)
-        self.bits = Xoshiro256StarStar(words)
+        self.bits = Xoshiro256StarStar(_state_words(stream_key(seed, stream, index)))
         self._spare = None
 
     def uniform(self):

@@ -2,14 +2,38 @@
 
 One :class:`SensorModel` per measured signal::
 
-    measured(t_k) = Q(true(t_j) + bias + noise_std n_j)     held for t_j <= t_k < t_j + period
+    measured(t) = Q(true(t_j) + bias + noise_std n_j)     held for t_j <= t < t_j + period
 
-with t_j the last sample time at or before t_k (samples at t_0 + j period;
-period 0 samples at every point it is asked for), n_j independent standard
-normal draws (one per sample, the next normal of the sensor's own
-:class:`models.random_stream.RandomStream`) and Q rounding to the nearest
-multiple of ``quantum`` (0: no quantisation; ties to even, Python's
-``round`` and C's ``rint``).
+at a communication point t, with t_j the sample instant of t's sample
+interval: the first communication point in [t_0 + j period,
+t_0 + (j + 1) period) (j = floor((t - t_0) / period + 1e-9); period 0:
+every communication point is a sample instant), true(t_j) the last true
+value given at t_j, and Q rounding to the nearest multiple of
+``quantum`` (0: no quantisation; ties to even, Python's ``round`` and
+C's ``rint``).
+
+The noise n_j is a pure function of the seed, the sensor and the sample,
+never of how often or when a host asks for the measurement:
+:func:`models.random_stream.counter_normal` of the sensor's stream
+(seed, :data:`models.random_stream.SENSORS_STREAM`, sensor index) at the
+counter :func:`models.random_stream.float_counter` of the *sample key*,
+the double j for period > 0 (exact for j < 2^53) and the time t itself
+for period 0. So a host that reads every 10th point sees, at the points
+it reads, the measurements of a host that reads every point, and the
+same instant reached by other steps (t bit for bit the same) has the
+same draw. For period 0 the time is the key, not the number of the
+communication step, because the time is what both backends know exactly
+and the same whatever the steps (the step number changes with the step
+sizes and with a restart); the key is the time's bits (not a rounded
+time) so that no two sample instants share a draw.
+
+A model is driven by two calls per communication point:
+:meth:`SensorModel.measure` (any number of times, read only: the
+measurement at t of the current true value) and
+:meth:`SensorModel.advance` (once, when the host leaves t: the true value
+given last at t is the sample if t is a sample instant). The FMUs call
+``advance`` in ``doStep``, so a sample holds the value the host set last
+at the sample instant whether or not it read the output there.
 
 :data:`NOMINAL_NOISE_STD` is the 1-sigma white noise of a small UAV's
 sensors at noise level 1 (an assumption of this project, of the order of
@@ -19,7 +43,7 @@ campaign's noise level scales all of them.
 """
 import math
 
-from models.random_stream import SENSORS_STREAM, RandomStream
+from models.random_stream import SENSORS_STREAM, counter_normal, float_counter, stream_key
 
 SENSED = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "h", "gamma",
           "delta_elevator", "delta_right_aileron", "delta_left_aileron", "delta_right_flap",
@@ -40,7 +64,7 @@ class SensorError(ValueError):
 
 
 class SensorModel:
-    """One sensor: noise std, bias, quantum, sample period (units of the signal; s).
+    """One sensor: noise std, bias, quantum, sample period (units of the signal; s), and its noise stream.
 
     Parameters
     ----------
@@ -48,47 +72,64 @@ class SensorModel:
     noise : float, >= 0, 1-sigma white noise
     bias : float, constant offset
     quantum : float, >= 0, resolution (0: none)
-    period : float, >= 0, s, sample period (0: every point)
-    stream : :class:`models.random_stream.RandomStream` (anything with ``normal()``), this sensor's
-        noise; default the stream (0, SENSORS_STREAM, 0)
+    period : float, >= 0, s, sample period (0: every communication point)
+    seed : int, >= 0, the scenario's seed
+    index : int, >= 0, the sensor's index (its position in :data:`SENSED` in the sensors FMU); the noise is
+        drawn from the stream (seed, SENSORS_STREAM, index)
     """
 
-    def __init__(self, name, noise=0.0, bias=0.0, quantum=0.0, period=0.0, stream=None):
+    def __init__(self, name, noise=0.0, bias=0.0, quantum=0.0, period=0.0, seed=0, index=0):
         for field, v in (("noise", noise), ("bias", bias), ("quantum", quantum), ("period", period)):
             if not math.isfinite(v) or (field != "bias" and v < 0.0):
                 raise SensorError(f"{name}.{field}: must be finite" + ("" if field == "bias" else " and >= 0")
                                   + f", got {v!r}")
         self.name = name
         self.noise, self.bias, self.quantum, self.period = float(noise), float(bias), float(quantum), float(period)
-        self.stream = stream if stream is not None else RandomStream(0, SENSORS_STREAM, 0)
+        self.stream_key = stream_key(seed, SENSORS_STREAM, index)
+        self.noise_key = None           # the sample key of the cached draw noise_value (noise std times n_j)
+        self.noise_value = 0.0
         self.reset(0.0)
 
     def reset(self, t0):
-        """Start the sample clock at t0 (s); the next :meth:`measure` takes a sample."""
+        """Start the sample clock at t0 (s), with no sample taken."""
         self.t0 = float(t0)
-        self.sample_key = None
+        self.sample_key = None          # the sample key, instant and measurement of the last sample taken
         self.sample_time = None
-        self.sample_noise = 0.0
         self.held = None
 
-    def measure(self, t, value):
-        """Measured value at time t (s) of the true ``value``, float.
+    def key(self, t):
+        """The sample key of time t (s): the double j = floor((t - t0) / period + 1e-9), or t for period 0."""
+        return float(math.floor((t - self.t0) / self.period + 1e-9)) if self.period > 0.0 else t
 
-        A new sample (and noise draw) is taken at the first call in a new
-        sample interval (with period 0: at every new t); a call at the same t
-        as the sample (an input set again at that instant) measures the new
-        value with the same noise draw; later calls in the interval return
-        the held sample.
+    def sample_noise(self, key):
+        """noise std times the normal draw of the sample of key ``key`` (0 without noise), float."""
+        if self.noise == 0.0:
+            return 0.0
+        if key != self.noise_key:
+            self.noise_value = self.noise * counter_normal(self.stream_key, float_counter(key))
+            self.noise_key = key
+        return self.noise_value
+
+    def measure(self, t, value):
+        """The measurement at communication point t (s) of the true ``value`` given at t, float.
+
+        Reads only (the same t and value give the same measurement whenever asked): in the interval of
+        the last sample taken, after its instant, the held sample; otherwise (t is a sample instant) the
+        value with this sample's noise draw.
         """
-        key = math.floor((t - self.t0) / self.period + 1e-9) if self.period > 0.0 else t
-        if key != self.sample_key:
-            self.sample_key = key
-            self.sample_time = t
-            self.sample_noise = self.noise * self.stream.normal() if self.noise > 0.0 else 0.0
-        elif t != self.sample_time:
+        key = self.key(t)
+        if key == self.sample_key and t != self.sample_time:
             return self.held
-        m = value + self.bias + self.sample_noise
+        m = value + self.bias + self.sample_noise(key)
         if self.quantum > 0.0:
             m = self.quantum * round(m / self.quantum)
-        self.held = m
         return m
+
+    def advance(self, t, value):
+        """The host leaves communication point t (s), where the true value given last was ``value``: if t
+        is a sample instant (the first point in its sample interval), its measurement becomes the held
+        sample."""
+        key = self.key(t)
+        if key != self.sample_key or t == self.sample_time:
+            self.held = self.measure(t, value)
+            self.sample_key, self.sample_time = key, t

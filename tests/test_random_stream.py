@@ -3,10 +3,12 @@
 Truth: the reference outputs of Vigna's splitmix64.c and of Blackman and Vigna's xoshiro256starstar.c (as
 published with the Rust rand_xoshiro crate's tests, produced there with the authors' reference C), the
 N(0, 1) and U(0, 1) distributions (scipy's Kolmogorov-Smirnov test, moments with their sampling standard
-deviations), and the C compiled here with the system compiler (bit for bit against the Python).
+deviations), IEEE-754 bit patterns written out, and the C compiled here with the system compiler (bit for
+bit against the Python).
 """
 import math
 import os
+import struct
 import subprocess
 
 import numpy as np
@@ -14,8 +16,8 @@ import pytest
 from scipy import stats
 
 from fmu_test_support import REPO
-from models.random_stream import (ENVIRONMENT_STREAM, SENSORS_STREAM, RandomStream, Xoshiro256StarStar, splitmix64,
-                                  stream_key)
+from models.random_stream import (ENVIRONMENT_STREAM, SENSORS_STREAM, RandomStream, Xoshiro256StarStar,
+                                  counter_normal, float_counter, splitmix64, stream_key)
 
 C_DIR = os.path.join(REPO, "fmus", "native", "c")
 
@@ -90,6 +92,56 @@ def test_uniforms_are_uniform_and_streams_independent():
         assert abs(np.corrcoef(a, b)[0, 1]) < 4.5 / math.sqrt(50_000)
 
 
+def test_counter_draws_follow_the_documented_rule():
+    """Sample c of the stream of key k: the first polar normal of the xoshiro state of the four SplitMix64
+    outputs from m(k ^ c); a real number's counter is its IEEE-754 bits (struct's big-endian '>d' here)."""
+    def m(x):
+        return splitmix64(x)[1]
+    k = stream_key(7, SENSORS_STREAM, 5)
+    for c in (0, 1, 2 ** 64 - 1, 0x4000000000000000):
+        state, words = m(k ^ c), []
+        for _ in range(4):
+            state, z = splitmix64(state)
+            words.append(z)
+        ref = RandomStream(0)
+        ref.bits = Xoshiro256StarStar(words)
+        assert counter_normal(k, c) == ref.normal()
+    assert float_counter(1.0) == 0x3FF0000000000000 and float_counter(-2.0) == 0xC000000000000000
+    assert float_counter(-0.0) == float_counter(0.0) == 0
+    assert float_counter(0.1) == int.from_bytes(struct.pack(">d", 0.1), "big")
+    assert counter_normal(k, 3) == counter_normal(k, 3)             # a pure function
+
+
+def _times(n):
+    """A period-0 sensor's sample keys at 100 Hz from 2 s, as the FMUs compute their time: 2 + k 0.01."""
+    return [2.0 + k * 0.01 for k in range(1, n + 1)]
+
+
+@pytest.mark.parametrize("counters", ["sample_index", "time_bits"])
+def test_counter_draws_are_independent_standard_normals(counters):
+    """Over 100 000 consecutive sample indices (a sensor with a sample period) or the bits of 100 000
+    consecutive 100 Hz times (period 0: neighbouring counters differ in a few low bits): moments within 4.5
+    sampling standard deviations, KS against N(0, 1) not rejected at 0.1 %, lags 1, 2 and 10 uncorrelated,
+    and uncorrelated with the draws of the next sensor, of the next seed and of the same counters taken as
+    another stream's successive normals."""
+    n = 100_000
+    keys = list(range(n)) if counters == "sample_index" else [float_counter(t) for t in _times(n)]
+    k = stream_key(2026, SENSORS_STREAM, 3)
+    x = np.array([counter_normal(k, c) for c in keys])
+    assert abs(x.mean()) < 4.5 / math.sqrt(n)
+    assert abs(x.var() - 1.0) < 4.5 * math.sqrt(2.0 / n)
+    assert abs(stats.skew(x)) < 4.5 * math.sqrt(6.0 / n)
+    assert abs(stats.kurtosis(x)) < 4.5 * math.sqrt(24.0 / n)
+    assert stats.kstest(x, "norm").pvalue > 1e-3
+    for lag in (1, 2, 10):
+        assert abs(np.corrcoef(x[:-lag], x[lag:])[0, 1]) < 4.5 / math.sqrt(n)
+    for other in (stream_key(2026, SENSORS_STREAM, 4), stream_key(2027, SENSORS_STREAM, 3)):
+        y = np.array([counter_normal(other, c) for c in keys])
+        assert abs(np.corrcoef(x, y)[0, 1]) < 4.5 / math.sqrt(n)
+    y = np.array(RandomStream(2026, SENSORS_STREAM, 3).normals(n))
+    assert abs(np.corrcoef(x, y)[0, 1]) < 4.5 / math.sqrt(n)
+
+
 def _uniforms(stream, n):
     return [stream.uniform() for _ in range(n)]
 
@@ -106,13 +158,17 @@ def c_driver(tmp_path_factory):
 
 @pytest.mark.parametrize("seed,stream,index", [(0, 1, 0), (2026, 2, 17), (2 ** 31 - 1, 2, 3)])
 def test_c_twin_gives_the_same_numbers_bit_for_bit(c_driver, seed, stream, index):
-    """50 000 raw outputs, uniforms and normals of the C stream equal the Python stream's exactly."""
+    """50 000 raw outputs, uniforms and normals of the C stream equal the Python stream's exactly, and so do
+    50 000 counter-based normals at sample indices and 50 000 at the bits of 100 Hz times."""
     n = 50_000
     out = subprocess.run([c_driver, str(seed), str(stream), str(index), str(n)], capture_output=True, text=True,
                          check=True).stdout.split()
-    assert len(out) == 3 * n
+    assert len(out) == 5 * n
     py = RandomStream(seed, stream, index)
     assert [int(v, 16) for v in out[:n]] == [py.bits.next_u64() for _ in range(n)]
     py = RandomStream(seed, stream, index)
     assert [float.fromhex(v) for v in out[n:2 * n]] == _uniforms(py, n)
-    assert [float.fromhex(v) for v in out[2 * n:]] == py.normals(n)
+    assert [float.fromhex(v) for v in out[2 * n:3 * n]] == py.normals(n)
+    k = stream_key(seed, stream, index)
+    assert [float.fromhex(v) for v in out[3 * n:4 * n]] == [counter_normal(k, c) for c in range(n)]
+    assert [float.fromhex(v) for v in out[4 * n:]] == [counter_normal(k, float_counter(t)) for t in _times(n)]

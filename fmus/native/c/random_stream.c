@@ -1,5 +1,6 @@
 /* See random_stream.h; the operations follow models/random_stream.py one for one. */
 #include <math.h>
+#include <string.h>
 
 #include "random_stream.h"
 
@@ -16,13 +17,30 @@ static uint64_t first_output(uint64_t x)
     return rs_splitmix64(&x);
 }
 
-void rs_init(RandomStream *r, uint64_t seed, uint64_t stream, uint64_t index)
+uint64_t rs_stream_key(uint64_t seed, uint64_t stream, uint64_t index)
 {
-    uint64_t key = first_output(first_output(first_output(seed) ^ stream) ^ index);
+    return first_output(first_output(first_output(seed) ^ stream) ^ index);
+}
+
+void rs_init_key(RandomStream *r, uint64_t key)
+{
     int i;
     for (i = 0; i < 4; i++) r->s[i] = rs_splitmix64(&key);
     r->spare = 0.0;
     r->has_spare = 0;
+}
+
+void rs_init(RandomStream *r, uint64_t seed, uint64_t stream, uint64_t index)
+{
+    rs_init_key(r, rs_stream_key(seed, stream, index));
+}
+
+uint64_t rs_float_counter(double x)
+{
+    uint64_t bits;
+    x = x + 0.0;
+    memcpy(&bits, &x, sizeof bits);
+    return bits;
 }
 
 static uint64_t rotl(uint64_t x, int k)
@@ -65,4 +83,11 @@ double rs_normal(RandomStream *r)
     r->spare = v * f;
     r->has_spare = 1;
     return u * f;
+}
+
+double rs_counter_normal(uint64_t key, uint64_t counter)
+{
+    RandomStream r;
+    rs_init_key(&r, first_output(key ^ counter));
+    return rs_normal(&r);       /* the first of the pair; the spare dies with r */
 }

@@ -1,7 +1,9 @@
 /* Native sensors FMU: noise, bias, quantisation and sample-and-hold on the measured signals, the twin of
  * fmus/pythonfmu/slaves/sensors_fmu.py and models/sensors.py SensorModel (the same variables, value
  * references and start values, the same numbers: sensor i draws from random_stream.c's stream
- * (seed, RS_SENSORS_STREAM, i), one normal per sample, as the Python sensor does). */
+ * (seed, RS_SENSORS_STREAM, i), one counter-based normal per sample keyed by the IEEE-754 bits of the
+ * sample key, as the Python sensor does). measure() only reads (a get of any variable may call it);
+ * advance(), in doStep, takes the sample of a sample instant from the inputs set last. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,8 +18,10 @@ typedef struct {
     double noise, bias, quantum, period;
     double t0;
     int has_sample;            /* a sample taken since the reset (Python: sample_key is not None) */
-    double sample_key, sample_time, sample_noise, held;
-    RandomStream stream;
+    double sample_key, sample_time, held;
+    uint64_t stream_key;       /* rs_stream_key(seed, RS_SENSORS_STREAM, i) */
+    int has_noise;             /* a cached draw (Python: noise_key is not None) */
+    double noise_key, noise_value;
 } Sensor;
 
 typedef struct {
@@ -43,23 +47,45 @@ void model_setup_experiment(Instance *inst, double start_time)
     s->n_steps = 0;
 }
 
+/* SensorModel.key */
+static double sample_key(const Sensor *c, double t)
+{
+    return c->period > 0.0 ? floor((t - c->t0) / c->period + 1e-9) : t;
+}
+
+/* SensorModel.sample_noise */
+static double sample_noise(Sensor *c, double key)
+{
+    if (c->noise == 0.0) return 0.0;
+    if (!c->has_noise || key != c->noise_key) {
+        c->noise_value = c->noise * rs_counter_normal(c->stream_key, rs_float_counter(key));
+        c->noise_key = key;
+        c->has_noise = 1;
+    }
+    return c->noise_value;
+}
+
 /* SensorModel.measure */
 static double measure(Sensor *c, double t, double value)
 {
-    double key = c->period > 0.0 ? floor((t - c->t0) / c->period + 1e-9) : t;
+    double key = sample_key(c, t);
     double m;
-    if (!c->has_sample || key != c->sample_key) {
+    if (c->has_sample && key == c->sample_key && t != c->sample_time) return c->held;
+    m = value + c->bias + sample_noise(c, key);
+    if (c->quantum > 0.0) m = c->quantum * rint(m / c->quantum);     /* ties to even, as Python's round */
+    return m;
+}
+
+/* SensorModel.advance */
+static void advance(Sensor *c, double t, double value)
+{
+    double key = sample_key(c, t);
+    if (!c->has_sample || key != c->sample_key || t == c->sample_time) {
+        c->held = measure(c, t, value);
         c->has_sample = 1;
         c->sample_key = key;
         c->sample_time = t;
-        c->sample_noise = c->noise > 0.0 ? c->noise * rs_normal(&c->stream) : 0.0;
-    } else if (t != c->sample_time) {
-        return c->held;
     }
-    m = value + c->bias + c->sample_noise;
-    if (c->quantum > 0.0) m = c->quantum * rint(m / c->quantum);     /* ties to even, as Python's round */
-    c->held = m;
-    return m;
 }
 
 void model_outputs(Instance *inst)
@@ -101,7 +127,7 @@ int model_exit_initialization(Instance *inst)
         c->quantum = field[2];
         c->period = field[3];
         c->t0 = s->time;                 /* reset(self.time) */
-        rs_init(&c->stream, (uint64_t)seed, RS_SENSORS_STREAM, (uint64_t)i);
+        c->stream_key = rs_stream_key((uint64_t)seed, RS_SENSORS_STREAM, (uint64_t)i);
     }
     return ST_OK;
 }
@@ -109,7 +135,8 @@ int model_exit_initialization(Instance *inst)
 int model_do_step(Instance *inst, double t, double h)
 {
     Sensors *s = (Sensors *)inst->model;
-    (void)inst;
+    int i;
+    for (i = 0; i < N_SENSORS; i++) advance(&s->sensors[i], s->time, inst->v[VR_TRUE[i]]);   /* leave s->time */
     /* with a constant step h the time is t_start + n h (as the master computes its points) */
     if (s->has_last_step && h == s->last_step) {
         s->n_steps += 1;

@@ -11,9 +11,12 @@ noise, the signal's unit, default 0), ``<signal>.bias`` (default 0),
 ``<signal>.quantum`` (resolution, 0: none), ``<signal>.period`` (s, sample
 period, 0: every communication point; a slower sensor holds its last
 sample). Sensor i draws its noise from the project's generator
-(:class:`models.random_stream.RandomStream`, xoshiro256**) on the stream
-``(seed, 2, i)``: the same seed gives the same measurements, bit for bit,
-whatever the other sensors do, and the native sensors FMU gives the same.
+(:func:`models.random_stream.counter_normal`, xoshiro256**) on the stream
+``(seed, 2, i)``, one counter-based draw per sample: the same seed gives
+the same measurements, bit for bit, whatever the other sensors do and
+whichever outputs the host reads when, and the native sensors FMU gives
+the same. ``doStep`` ends the communication point (``SensorModel.advance``
+with the inputs set last): a sample holds what was set at its instant.
 
 The time is t0 + n h for a constant step h (as the master computes its
 points), so sample times fall on communication points exactly. Bad
@@ -22,7 +25,6 @@ input fails the step.
 """
 from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
 
-from models.random_stream import SENSORS_STREAM, RandomStream
 from models.sensors import FIELDS, SENSED, SENSED_UNITS, SensorError, SensorModel
 
 FIELD_TEXT = {"noise": "1-sigma white noise", "bias": "constant bias", "quantum": "resolution (0: none)",
@@ -80,8 +82,7 @@ class SensorsFmu(ProjectSlave):
         sensors = []
         for i, name in enumerate(SENSED):
             try:
-                sensors.append(SensorModel(name, stream=RandomStream(self.seed, SENSORS_STREAM, i),
-                                           **self.settings[name]))
+                sensors.append(SensorModel(name, seed=self.seed, index=i, **self.settings[name]))
             except SensorError as err:
                 self.fail_setup(str(err))
             sensors[-1].reset(self.time)
@@ -92,6 +93,8 @@ class SensorsFmu(ProjectSlave):
     def do_step(self, current_time, step_size):
         if not self.inputs_are_finite(current_time):
             return False
+        for sensor, value in zip(self.sensors, self.true):
+            sensor.advance(self.time, value)
         self.n_steps = self.n_steps + 1 if step_size == self.last_step else 1
         self.t_start = self.t_start if step_size == self.last_step else current_time
         self.last_step = step_size

@@ -10,6 +10,7 @@ import os
 
 import numpy as np
 import pytest
+from scipy import stats
 from scipy.integrate import quad
 
 from fmu_test_support import SingleFmu, built_fmus, built_native_fmus
@@ -159,13 +160,61 @@ def test_native_sensors_equal_the_pythonfmu_sensors_bit_for_bit():
     assert np.array_equal(py[0], [1.0 + i for i in range(len(SENSED))])        # ideal before initialisation ends
     q = SENSED.index("q")
     err = py[1:, q] - true[:, q]
-    fresh = err[np.r_[True, np.diff(true[:, q]) != 0.0]]
+    first = [r for k in range(1500) for r in ([True, False] if k % 7 == 0 else [True])]   # not the re-set rows
+    fresh = err[np.array(first)]
+    reset = np.flatnonzero(~np.array(first))
+    assert np.allclose(err[reset], err[reset - 1], rtol=0.0, atol=1e-15)      # an input set again: the same draw
     assert fresh.mean() == pytest.approx(0.01, abs=4.5 * NOMINAL_NOISE_STD["q"] / math.sqrt(fresh.size))
     assert fresh.std() == pytest.approx(NOMINAL_NOISE_STD["q"], rel=4.5 / math.sqrt(2 * fresh.size))
+    z = (fresh - 0.01) / NOMINAL_NOISE_STD["q"]
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+    assert abs(np.corrcoef(z[:-1], z[1:])[0, 1]) < 4.5 / math.sqrt(z.size)         # white
     h = py[1:, SENSED.index("h")]
     assert np.allclose(h / 0.1, np.round(h / 0.1), atol=1e-9)          # on the 0.1 m grid
     assert 100 <= np.count_nonzero(np.diff(h)) <= 1500 // 10            # a new sample at most every 0.1 s
     assert np.all(py[1:, SENSED.index("thrust")] == true[:, SENSED.index("thrust")] - 0.5)
+
+
+def _sensors_read_pattern(folder, params, read_every, steps=600):
+    """Inputs set at every point of 0.01 s steps from t0 = 2 s, the outputs read at every ``read_every``-th
+    point only, and between those reads a get of an input alone (``true.q``) and of a parameter alone
+    (``q.noise``); the readings, a dict point -> outputs."""
+    from models.sensors import SENSED
+    f = _fmu(folder, "SensorsFmu")
+    rows = {}
+    try:
+        f.fmu.setupExperiment(startTime=2.0)
+        f.fmu.enterInitializationMode()
+        f.set(**params)
+        f.fmu.exitInitializationMode()
+        for k in range(steps):
+            f.set(**{f"true.{n}": math.sin(0.013 * k + i) * (i + 1) for i, n in enumerate(SENSED)})
+            if k % read_every == 0:
+                rows[k] = f.get(list(SENSED))
+            else:
+                f.get(["true.q"])
+                f.get(["q.noise"])
+            f.fmu.doStep(2.0 + 0.01 * k, 0.01)
+    finally:
+        f.close()
+    return rows
+
+
+def test_sensor_measurements_do_not_depend_on_when_the_host_reads_them():
+    """Both backends: the outputs read at every point and read at every 10th point (with gets of only an
+    input or a parameter in between) are identical at the common points, bit for bit, with noise, bias,
+    quantum and 10 Hz / 50 Hz / 30 Hz sample and hold; and the native FMU equals the pythonfmu FMU in
+    both read patterns."""
+    params = dict(_sensor_settings(), **{"alpha.period": 1.0 / 30.0, "alpha.quantum": 1e-4})
+    runs = {}
+    for backend, folder in (("pythonfmu", built_fmus()), ("native", built_native_fmus(2))):
+        every, tenth = (_sensors_read_pattern(folder, params, r) for r in (1, 10))
+        assert sorted(tenth) == list(range(0, 600, 10))
+        assert all(tenth[k] == every[k] for k in tenth), backend
+        runs[backend] = (every, tenth)
+    assert runs["native"] == runs["pythonfmu"]
+    every = np.array([runs["native"][0][k] for k in sorted(runs["native"][0])])
+    assert np.all(np.ptp(every, axis=0) > 0.0)          # every output moves (no trivially equal runs)
 
 
 # ---------------------------------------------------------------------- errors

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
 from scipy.integrate import quad
 from scipy.signal import welch
 
@@ -151,20 +152,66 @@ def test_gust_forces_are_those_of_the_relative_air_velocity(plant_and_trim):
 
 
 # ---------------------------------------------------------------------- sensors
+def _run(sensor, times, values, read=lambda k: True):
+    """Drive a SensorModel as the FMUs do: at each point the value is given, read if ``read(k)``, then the
+    point is left (advance); the readings, a dict k -> measurement."""
+    out = {}
+    for k, (t, v) in enumerate(zip(times, values)):
+        if read(k):
+            out[k] = sensor.measure(t, v)
+        sensor.advance(t, v)
+    return out
+
+
 def test_sensor_noise_bias_quantisation_and_sample_and_hold():
-    t = np.arange(0, 200.0, 0.01)
-    s = SensorModel("q", noise=0.01, bias=0.002, stream=RandomStream(3, 2, 0))
-    m = np.array([s.measure(ti, 0.5) for ti in t]) - 0.5
+    t = 0.01 * np.arange(20000)
+    s = SensorModel("q", noise=0.01, bias=0.002, seed=3, index=0)
+    m = np.array(list(_run(s, t, [0.5] * t.size).values())) - 0.5
     assert m.mean() == pytest.approx(0.002, abs=4 * 0.01 / math.sqrt(t.size))
     assert m.std() == pytest.approx(0.01, rel=4 / math.sqrt(2 * t.size))
-    assert abs(np.corrcoef(m[:-1], m[1:])[0, 1]) < 4 / math.sqrt(t.size)      # white
-    # the same instant asked twice: the same noise draw
-    s2 = SensorModel("q", noise=0.01, stream=RandomStream(3, 2, 0))
+    for lag in (1, 2, 10):
+        assert abs(np.corrcoef(m[:-lag], m[lag:])[0, 1]) < 4 / math.sqrt(t.size)      # white
+    assert stats.kstest((m - 0.002) / 0.01, "norm").pvalue > 1e-3
+    # the same instant asked twice: the same noise draw; a new input at that instant: the same draw
+    s2 = SensorModel("q", noise=0.01, seed=3, index=0)
     assert s2.measure(0.0, 1.0) == s2.measure(0.0, 1.0)
+    assert s2.measure(0.0, 3.0) - 3.0 == pytest.approx(s2.measure(0.0, 1.0) - 1.0, abs=1e-15)
     q = SensorModel("h", quantum=0.25)
-    assert [q.measure(i, v) for i, v in enumerate((0.1, 0.13, 0.38, -0.2))] == [0.0, 0.25, 0.5, -0.25]
+    assert list(_run(q, range(4), (0.1, 0.13, 0.38, -0.2)).values()) == [0.0, 0.25, 0.5, -0.25]
     held = SensorModel("h", period=0.1)
-    vals = [held.measure(k * 0.01, float(k)) for k in range(25)]
+    vals = list(_run(held, [k * 0.01 for k in range(25)], [float(k) for k in range(25)]).values())
     assert vals == [0.0] * 10 + [10.0] * 10 + [20.0] * 5
     with pytest.raises(SensorError, match="q.noise"):
         SensorModel("q", noise=-1.0)
+
+
+@pytest.mark.parametrize("period", [0.0, 0.1, 0.03])
+def test_sensor_measurements_do_not_depend_on_when_they_are_read(period):
+    """Read at every point, at every 10th, at every 7th, at 10 random ones or at the last only: equal
+    measurements at every common point, bit for bit (noise, bias, quantum, hold of the value given at a
+    sample instant whether or not it was read there); a point's value given twice, the last one counts.
+    And the noise is a function of the sample, not of the model's history: a fresh model started at the
+    same t0 and first read late measures as the one read all along."""
+    n = 500
+    t = [1.0 + k * 0.01 for k in range(n)]
+    v = [math.sin(0.37 * k) for k in range(n)]
+    settings = dict(noise=0.01, bias=0.002, quantum=1e-3, period=period, seed=2026, index=4)
+
+    def model():
+        m = SensorModel("q", **settings)
+        m.reset(1.0)
+        return m
+    every = _run(model(), t, v)
+    rng = np.random.default_rng(1)
+    picks = set(rng.choice(n, 10, replace=False).tolist())
+    for read in (lambda k: k % 10 == 0, lambda k: k % 7 == 3, picks.__contains__, lambda k: k == n - 1):
+        got = _run(model(), t, v, read)
+        assert got and all(got[k] == every[k] for k in got)
+    # an input given twice at each point (a first value, then the real one): what counts is the last
+    twice, m = {}, model()
+    for k, (tk, vk) in enumerate(zip(t, v)):
+        m.measure(tk, vk + 5.0)
+        twice[k] = m.measure(tk, vk)
+        m.advance(tk, vk)
+    assert twice == every
+    assert len(set(every.values())) > n // max(1, round(period / 0.01)) // 2     # noise: not a constant

@@ -170,6 +170,37 @@ class SlaveFailure(RuntimeError):
     """An unexpected exception in a slave method, re-raised after its message was logged (fmi2Fatal)."""
 
 
+class StepClock:
+    """The time of a slave that counts its steps, s.
+
+    After n steps of one size h from ``t_start`` the time is ``t_start + n h``
+    (as a master computes its communication points t_k = t_0 + k h), not a
+    running sum of the steps, so that an event at a communication point (a
+    fault's start, a sensor's sample instant) falls on it exactly. A step of
+    another size restarts the count at that step's start. The native
+    runtime's ``StepClock`` (``fmus/native/c/runtime.c``) is the same
+    arithmetic.
+    """
+
+    def __init__(self):
+        self.time = self.t_start = 0.0
+        self.n_steps = 0
+        self.last_step = None
+
+    def start(self, start_time):
+        """fmi2SetupExperiment: the clock at ``start_time``, no step counted."""
+        self.time = self.t_start = float(start_time)
+        self.n_steps = 0
+
+    def step(self, current_time, step_size):
+        """Advance over the step (current_time, step_size); returns the new time."""
+        self.n_steps = self.n_steps + 1 if step_size == self.last_step else 1
+        self.t_start = self.t_start if step_size == self.last_step else current_time
+        self.last_step = step_size
+        self.time = self.t_start + self.n_steps * step_size
+        return self.time
+
+
 class VectorOutput:
     """Outputs computed together by one function, cached until :meth:`invalidate`.
 

@@ -17,9 +17,7 @@ typedef struct { int channel, kind; double start, stop, magnitude; } Slot;
 typedef struct {
     Slot faults[N_SLOTS];    /* the slots in use, in slot order */
     int n_faults;
-    double time, t_start, last_step;
-    long n_steps;
-    int has_last_step;
+    StepClock clock;
 } Injector;
 
 static int build_schedule(Instance *inst, Injector *s, int report);
@@ -36,8 +34,7 @@ void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Injector)); }
 void model_setup_experiment(Instance *inst, double start_time)
 {
     Injector *s = (Injector *)inst->model;
-    s->time = s->t_start = start_time;
-    s->n_steps = 0;
+    rt_clock_start(&s->clock, start_time);
 }
 
 void model_outputs(Instance *inst)
@@ -45,7 +42,7 @@ void model_outputs(Instance *inst)
     Injector *s = (Injector *)inst->model;
     double eff[N_CH], bias[N_CH], add[N_CH];
     int stuck[N_CH], active[N_CH], i, k;
-    double t = s->time;
+    double t = s->clock.time;
     if (inst->mode != MODE_STEP) {      /* slots set (initialisation mode): outputs of the slots as they are */
         Injector trial = *s;
         if (build_schedule(inst, &trial, 0) == ST_OK) *s = trial;
@@ -127,16 +124,6 @@ int model_exit_initialization(Instance *inst)
 int model_do_step(Instance *inst, double t, double h)
 {
     Injector *s = (Injector *)inst->model;
-    (void)inst;
-    /* with a constant step h the time is t_start + n h (as a master computes t_k) */
-    if (s->has_last_step && h == s->last_step) {
-        s->n_steps += 1;
-    } else {
-        s->n_steps = 1;
-        s->t_start = t;
-    }
-    s->last_step = h;
-    s->has_last_step = 1;
-    s->time = s->t_start + (double)s->n_steps * h;
+    rt_clock_step(&s->clock, t, h);
     return ST_OK;
 }

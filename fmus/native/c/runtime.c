@@ -195,3 +195,22 @@ int rt_do_step(Instance *inst, double t, double h)
     if (status >= ST_ERROR) inst->mode = MODE_FAILED;
     return status;
 }
+
+void rt_clock_start(StepClock *c, double start_time)
+{
+    c->time = c->t_start = start_time;
+    c->n_steps = 0;
+}
+
+void rt_clock_step(StepClock *c, double t, double h)
+{
+    if (c->has_last_step && h == c->last_step) {
+        c->n_steps += 1;
+    } else {
+        c->n_steps = 1;
+        c->t_start = t;
+    }
+    c->last_step = h;
+    c->has_last_step = 1;
+    c->time = c->t_start + (double)c->n_steps * h;
+}

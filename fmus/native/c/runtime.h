@@ -65,6 +65,17 @@ void rt_update_outputs(Instance *inst);
 int rt_exit_initialization(Instance *inst);
 int rt_do_step(Instance *inst, double t, double h);
 
+/* The time of a component that counts its steps (fmus.pythonfmu.slave_base.StepClock): after n steps of one
+ * size h from t_start it is t_start + n h (as a master computes its communication points), not a running sum;
+ * a step of another size restarts the count at that step's start. */
+typedef struct {
+    double time, t_start, last_step;
+    long n_steps;
+    int has_last_step;
+} StepClock;
+void rt_clock_start(StepClock *c, double start_time);     /* fmi2SetupExperiment: at start_time, no step */
+void rt_clock_step(StepClock *c, double t, double h);     /* over the step (t, h) */
+
 /* implemented by each component */
 int model_instantiate(Instance *inst);                    /* 0: ok */
 void model_free(Instance *inst);

@@ -26,9 +26,7 @@ typedef struct {
 
 typedef struct {
     Sensor sensors[N_SENSORS];
-    double time, t_start, last_step;
-    long n_steps;
-    int has_last_step;
+    StepClock clock;
 } Sensors;
 
 int model_instantiate(Instance *inst)
@@ -43,8 +41,7 @@ void model_reset(Instance *inst) { memset(inst->model, 0, sizeof(Sensors)); }
 void model_setup_experiment(Instance *inst, double start_time)
 {
     Sensors *s = (Sensors *)inst->model;
-    s->time = s->t_start = start_time;
-    s->n_steps = 0;
+    rt_clock_start(&s->clock, start_time);
 }
 
 /* SensorModel.key */
@@ -95,7 +92,7 @@ void model_outputs(Instance *inst)
     for (i = 0; i < N_SENSORS; i++) {
         double value = inst->v[VR_TRUE[i]];
         /* before exitInitializationMode the sensors are ideal (the slave's default SensorModels) */
-        inst->v[VR_MEASURED[i]] = inst->mode == MODE_STEP ? measure(&s->sensors[i], s->time, value) : value;
+        inst->v[VR_MEASURED[i]] = inst->mode == MODE_STEP ? measure(&s->sensors[i], s->clock.time, value) : value;
     }
 }
 
@@ -126,7 +123,7 @@ int model_exit_initialization(Instance *inst)
         c->bias = field[1];
         c->quantum = field[2];
         c->period = field[3];
-        c->t0 = s->time;                 /* reset(self.time) */
+        c->t0 = s->clock.time;                 /* reset(self.time) */
         c->stream_key = rs_stream_key((uint64_t)seed, RS_SENSORS_STREAM, (uint64_t)i);
     }
     return ST_OK;
@@ -136,16 +133,7 @@ int model_do_step(Instance *inst, double t, double h)
 {
     Sensors *s = (Sensors *)inst->model;
     int i;
-    for (i = 0; i < N_SENSORS; i++) advance(&s->sensors[i], s->time, inst->v[VR_TRUE[i]]);   /* leave s->time */
-    /* with a constant step h the time is t_start + n h (as the master computes its points) */
-    if (s->has_last_step && h == s->last_step) {
-        s->n_steps += 1;
-    } else {
-        s->n_steps = 1;
-        s->t_start = t;
-    }
-    s->last_step = h;
-    s->has_last_step = 1;
-    s->time = s->t_start + (double)s->n_steps * h;
+    for (i = 0; i < N_SENSORS; i++) advance(&s->sensors[i], s->clock.time, inst->v[VR_TRUE[i]]);   /* before the clock moves */
+    rt_clock_step(&s->clock, t, h);
     return ST_OK;
 }

@@ -33,7 +33,7 @@ initialisation (and during initialisation mode, from the slots as set so
 far) those of the start time. Bad slot parameters fail
 ``fmi2ExitInitializationMode`` with a logged message naming the parameter.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
+from fmus.pythonfmu.slave_base import ProjectSlave, StepClock, VectorOutput
 
 from models.faults import CHANNEL_UNITS, CHANNELS, FAULT_KINDS, FaultError, FaultSchedule, TimedFault
 
@@ -61,11 +61,8 @@ class FaultInjectorFmu(ProjectSlave):
         self.schedule = FaultSchedule()
         self._schedule_stale = False
         self._cache = {}
-        self.time = 0.0
-        self.t_start = 0.0
-        self.n_steps = 0
-        self.last_step = None
-        self.outputs = VectorOutput(lambda: self._outputs_at(self.time))
+        self.clock = StepClock()
+        self.outputs = VectorOutput(lambda: self._outputs_at(self.clock.time))
         params = []
         for k, slot in enumerate(self.slots, start=1):
             p = f"fault{k}"
@@ -162,8 +159,7 @@ class FaultInjectorFmu(ProjectSlave):
         return out
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.time = self.t_start = float(start_time)
-        self.n_steps = 0
+        self.clock.start(start_time)
         self.outputs.invalidate()
 
     def exit_initialization_mode(self):
@@ -178,11 +174,6 @@ class FaultInjectorFmu(ProjectSlave):
         self.check_project_code()
 
     def step(self, current_time, step_size):
-        # With a constant step h the time is t_start + n h (as a master computes t_k), so a
-        # fault starting on a communication point switches there and not one step off.
-        self.n_steps = self.n_steps + 1 if step_size == self.last_step else 1
-        self.t_start = self.t_start if step_size == self.last_step else current_time
-        self.last_step = step_size
-        self.time = self.t_start + self.n_steps * step_size
+        self.clock.step(current_time, step_size)     # a fault starting on a communication point switches there
         self.outputs.invalidate()
         return True

@@ -23,7 +23,7 @@ points), so sample times fall on communication points exactly. Bad
 parameters fail ``fmi2ExitInitializationMode`` naming the parameter; a NaN
 input fails the step.
 """
-from fmus.pythonfmu.slave_base import ProjectSlave, VectorOutput
+from fmus.pythonfmu.slave_base import ProjectSlave, StepClock, VectorOutput
 
 from models.sensors import FIELDS, SENSED, SENSED_UNITS, SensorError, SensorModel
 
@@ -42,9 +42,7 @@ class SensorsFmu(ProjectSlave):
         self.settings = {name: {f: 0.0 for f in FIELDS} for name in SENSED}
         self.true = [0.0] * len(SENSED)
         self.sensors = [SensorModel(n) for n in SENSED]
-        self.time = self.t_start = 0.0
-        self.n_steps = 0
-        self.last_step = None
+        self.clock = StepClock()
         self.outputs = VectorOutput(self._measure)
         self.add_integer("seed", "parameter", "seed of the sensor noise (>= 0)",
                          getter=lambda: self.seed, setter=self._set_seed, start=0)
@@ -68,12 +66,11 @@ class SensorsFmu(ProjectSlave):
         self.seed = v
 
     def _measure(self):
-        t = self.time
+        t = self.clock.time
         return [s.measure(t, v) for s, v in zip(self.sensors, self.true)]
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.time = self.t_start = float(start_time)
-        self.n_steps = 0
+        self.clock.start(start_time)
 
     def exit_initialization_mode(self):
         self.check_parameters_finite()
@@ -85,7 +82,7 @@ class SensorsFmu(ProjectSlave):
                 sensors.append(SensorModel(name, seed=self.seed, index=i, **self.settings[name]))
             except SensorError as err:
                 self.fail_setup(str(err))
-            sensors[-1].reset(self.time)
+            sensors[-1].reset(self.clock.time)
         self.sensors = sensors
         self.outputs.invalidate()
         self.check_project_code()
@@ -94,10 +91,7 @@ class SensorsFmu(ProjectSlave):
         if not self.inputs_are_finite(current_time):
             return False
         for sensor, value in zip(self.sensors, self.true):
-            sensor.advance(self.time, value)
-        self.n_steps = self.n_steps + 1 if step_size == self.last_step else 1
-        self.t_start = self.t_start if step_size == self.last_step else current_time
-        self.last_step = step_size
-        self.time = self.t_start + self.n_steps * step_size
+            sensor.advance(self.clock.time, value)
+        self.clock.step(current_time, step_size)
         self.outputs.invalidate()
         return True

@@ -145,7 +145,6 @@ class Result:
 
 FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 FMI_ERROR, FMI_FATAL = 3, 4
-FMI2_ERROR, FMI2_FATAL = FMI_ERROR, FMI_FATAL       # the same codes in FMI 2.0 and FMI 3.0
 
 
 class Interrupted(Exception):
@@ -380,7 +379,6 @@ class Master:
         self.source_table = source_table
         self.messages = []
         self._callbacks = None
-        self._fmi3_loggers = []
         self.interrupted = False
 
     def _catch_sigint(self):
@@ -430,7 +428,6 @@ class Master:
             label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status
             text = message.decode(errors="replace") if message else ""
             messages.append((instance, label, text))
-        self._fmi3_loggers.append(log_message)
         return log_message
 
     def last_message(self, instance):
@@ -519,8 +516,8 @@ class Master:
                 for k in block.changes:
                     source_at.setdefault(k, []).append(block)
             order = [instances[name] for name in self.plan.order]
-            steps = [inst.loop_call(inst.step_call, None, None, *inst.step_args) for inst in order]
-            step_calls = [(f, args[0], args[3:], name, inst) for f, args, name, inst in steps]
+            step_calls = [(inst.step_call[0], inst.component, inst.step_args, inst.step_call[1], inst)
+                          for inst in order]
             # FMI 3.0 steps: (terminateSimulation, earlyReturn, instance), checked after every step
             fmi3 = [(inst.step_flags[1], inst.step_flags[2], inst) for inst in order if inst.version == 3]
             logs = [(b.log, b.row_bytes, b.values) for b in buffers]
@@ -533,7 +530,6 @@ class Master:
             for entry in point_calls:
                 current = entry[3].name
                 _call(entry)
-            stage = "exitInitializationMode"
             for inst in order:
                 current = inst.name
                 stage = f"{inst.prefix}ExitInitializationMode"
@@ -643,8 +639,7 @@ class Master:
             closing = self._close(instances, worst)
             if old_sigint is not None:
                 signal.signal(signal.SIGINT, old_sigint)
-            self._callbacks = None          # the logger closures refer to this master: no cycle outlives the run
-            self._fmi3_loggers = []
+            self._callbacks = None          # made again for the next run
         if status == "completed" and self.interrupted:      # SIGINT during the clean-up of a finished run
             status, failure = "interrupted", f"interrupted (SIGINT) at t = {t:.6g} s"
         cost = {name: inst.cost / max(sampled, 1) for name, inst in instances.items()}

@@ -35,7 +35,8 @@ Format (SI units; every key is checked, an unknown one is an error naming it)::
 
 Distributions: a number or string (constant), ``{value = x}``,
 ``{uniform = [a, b]}``, ``{loguniform = [a, b]}`` (0 < a <= b),
-``{normal = [mean, std]}``, ``{choices = [...], weights = [...]}`` (weights
+``{normal = [mean, std]}`` (truncated to mean +- 3 std, by rejection: the
+range the bounds are checked over), ``{choices = [...], weights = [...]}`` (weights
 optional, >= 0). Run ``i`` draws its parameters with numpy's PCG64 seeded
 with ``[base_seed, i]`` in the fixed order of :data:`SAMPLED` (so a
 parameter's draw does not depend on the other entries of the file), and its
@@ -63,14 +64,31 @@ DEFAULTS = {"fault_channel": "none", "fault_kind": "loss_of_effectiveness", "ons
             "speed": 25.0, "altitude": 100.0, "gamma": 0.0, "turbulence": "none", "noise": 0.0,
             "wind_north": 0.0, "wind_east": 0.0, "wind_down": 0.0, "mass_scale": 1.0, "aero_scale": 1.0}
 MAX_RUNS = 1_000_000
-#: A normal distribution is checked against the bounds of harness.bounds over mean +- this many standard
-#: deviations (a rarer draw outside the bounds makes its run a failed row naming the key).
+#: A normal distribution draws within mean +- this many standard deviations (truncated, by rejection:
+#: :func:`truncated_normal`), and that range is what is checked against the bounds of harness.bounds.
 NORMAL_SUPPORT_SIGMAS = 3.0
 #: The bound (harness.bounds.BOUNDS) of each sampled number.
 SAMPLED_BOUNDS = {"speed": "trim.speed", "altitude": "trim.altitude", "gamma": "trim.gamma",
                   "noise": "sensors.noise", "wind_north": "wind.north", "wind_east": "wind.east",
                   "wind_down": "wind.down", "onset": "fault.start", "duration": "campaign.duration",
                   "mass_scale": "mass_scale", "aero_scale": "aero_scale"}
+
+
+def truncated_normal(rng, mean, std, sigmas=NORMAL_SUPPORT_SIGMAS):
+    """A normal draw of ``mean`` and ``std`` truncated to [mean - sigmas std, mean + sigmas std].
+
+    By rejection: ``rng.normal(mean, std)`` is drawn again until it falls in
+    the range (a draw outside it has probability 0.27 % at 3 sd), so a first
+    draw inside the range is the value the untruncated sampler gave, and only
+    a run whose draw fell outside draws more numbers from its stream. The
+    result is the normal conditioned on the range, whose bounds are checked
+    against the models' (:func:`check_sample_bounds`). ``std`` 0: ``mean``.
+    """
+    low, high = mean - sigmas * std, mean + sigmas * std
+    while True:
+        x = float(rng.normal(mean, std))
+        if low <= x <= high:
+            return x
 
 
 class CampaignError(ValueError):
@@ -130,7 +148,7 @@ class Distribution:
         return []
 
     def support(self):
-        """(low, high) of the numbers it draws; a normal's mean +- NORMAL_SUPPORT_SIGMAS std (its bulk)."""
+        """(low, high) of the numbers it draws; a normal's mean +- NORMAL_SUPPORT_SIGMAS std (it is truncated there)."""
         k, a = self.kind, self.args
         if k in ("uniform", "loguniform"):
             return a
@@ -148,7 +166,7 @@ class Distribution:
         if k == "loguniform":
             return float(math.exp(rng.uniform(math.log(a[0]), math.log(a[1]))))
         if k == "normal":
-            return float(rng.normal(a[0], a[1]))
+            return truncated_normal(rng, a[0], a[1])
         choices, p = a
         return choices[int(rng.choice(len(choices), p=p))]
 

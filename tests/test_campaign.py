@@ -132,6 +132,38 @@ def test_campaign_file_errors_name_the_key():
     assert c.parameters(1) != c.parameters(2)
 
 
+def test_normal_draws_are_truncated_to_the_checked_range():
+    """`normal = [mean, sd]` draws within mean +- 3 sd (the range the bounds are checked over): the 4.9-sd wind
+    draw of run 1398 of the example campaign (14.7 m/s, beyond the 0.5 x trim-speed bound) is drawn again
+    inside it and the run's scenario is built; a first draw inside the range is numpy's normal draw itself
+    (recomputed here from the run's seed sequence); the draws follow the truncated normal (scipy.stats.truncnorm,
+    Kolmogorov-Smirnov)."""
+    from scipy import stats
+    from harness.campaign_file import load_campaign
+    c = load_campaign(os.path.join(REPO, "harness", "campaigns", "example.toml"))
+    mean, sd = c.sample["wind_east"].args
+    n = 6000
+    east = np.array([c.parameters(i)["wind_east"] for i in range(n)])
+    assert np.all(np.abs(east - mean) <= 3.0 * sd)
+    # untruncated, as numpy draws it: the stream of run i in SAMPLED order (wind_east is the 12th number drawn
+    # when the earlier draws are one number each, as uniform, choices and a normal inside the range are)
+    def first_draw(i):
+        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([c.base_seed, i])))
+        rng.random(3)                                   # fault_channel, fault_kind, onset (duration: constant)
+        rng.random(4)                                   # speed, altitude (gamma: constant), turbulence, noise
+        north = rng.normal(*c.sample["wind_north"].args)
+        return north, rng.normal(mean, sd)
+    plain = [first_draw(i) for i in range(n)]
+    inside = [i for i, (nn, e) in enumerate(plain) if abs(nn) <= 3.0 * c.sample["wind_north"].args[1]
+              and abs(e - mean) <= 3.0 * sd]
+    assert len(inside) > 0.99 * n
+    assert all(east[i] == plain[i][1] for i in inside)
+    assert abs(plain[1398][1] - 14.74) < 0.01 and abs(east[1398] - mean) <= 3.0 * sd
+    c.scenario(1398)                                    # within every bound: the run is built
+    ks = stats.kstest(east, stats.truncnorm(-3.0, 3.0, loc=mean, scale=sd).cdf)
+    assert ks.pvalue > 1e-3, ks
+
+
 def _same_row(a, b, skip=()):
     """Rows equal entry by entry (NaN equal to NaN)."""
     assert set(a) == set(b)

@@ -250,7 +250,9 @@ def part_memory(args):
     shutil.rmtree(out, ignore_errors=True)          # before the sampler counts the runs written
     sampler = RssSampler(out)
     sampler.start()
+    cpu0, own0 = _children_cpu(), time.process_time()
     wall, stats, _, _ = campaign(raw, out, args.fmus, args.workers, args.memory_runs)
+    cpu, own = _children_cpu() - cpu0, time.process_time() - own0
     sampler.stop.set()
     sampler.join()
     s = sampler.samples
@@ -263,6 +265,17 @@ def part_memory(args):
           f"{stats['runs'] / wall:6.1f} runs/s, {files} dataset files")
     print(f"  client resident memory: peak {peak:6.0f} MB (target < 500 MB); at 10 % of the runs {at(0.1):5.0f} MB, "
           f"50 % {at(0.5):5.0f} MB, 100 % {at(1.0):5.0f} MB, after the statistics {s[-1][1]:5.0f} MB")
+    print(f"  processor time: workers {cpu:6.0f} s ({cpu / stats['runs'] * 1e3:5.1f} ms per run), client {own:6.0f} s")
+    # the client's growth while the runs come in: a straight line through the samples from 10 % of the runs to
+    # the last one before the statistics, extrapolated to 100 000 runs (the statistics' peak added on top)
+    during = [(n, m) for n, m in s if 0.1 * args.memory_runs <= n < args.memory_runs]
+    if len(during) >= 2 and during[-1][0] > during[0][0]:
+        import numpy as np
+        slope, icpt = np.polyfit([n for n, _ in during], [m for _, m in during], 1)
+        grown = slope * (100_000 - args.memory_runs)
+        print(f"  growth while the runs came in: {slope * 1e4:+6.1f} MB per 10 000 runs (a line through "
+              f"{len(during)} samples from 10 % to 100 %); extrapolated to 100 000 runs: {icpt + slope * 1e5:5.0f} MB "
+              f"while running, peak about {peak + max(grown, 0.0):5.0f} MB")
     if args.memory_rows > stats["runs"]:
         replicated_resume(args, raw, out, stats["runs"])
 

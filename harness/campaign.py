@@ -113,6 +113,15 @@ def _parsed_campaign(campaign_raw, cache):
     return cache.memo(("campaign", key), lambda: parse_campaign(campaign_raw, campaign_raw.get("name", "campaign")))
 
 
+#: The logged columns a campaign run records (its metrics and row need no others): the residuals, the FDI
+#: FMU's test statistics and alarm flags (:func:`harness.run.simulate`'s ``record``).
+RECORDED = ("residual.", "alarm_rms.", "alarm.")
+
+
+def _recorded(column):
+    return column.startswith(RECORDED)
+
+
 def run_case(campaign_raw, run_id, fmu_dir, grids, cache=None):
     """Co-simulate run ``run_id`` of a campaign; returns its row (a dict). Never raises.
 
@@ -139,7 +148,7 @@ def run_case(campaign_raw, run_id, fmu_dir, grids, cache=None):
             row[col] = params[key] if not (isinstance(params[key], float) and math.isinf(params[key])) else None
         scenario, _ = campaign.scenario(run_id)
         prepared = prepare_run(scenario, fmu_dir, build_missing=False, log=None, cache=cache)
-        result, stop_signal = simulate(prepared, cache=cache)
+        result, stop_signal = simulate(prepared, cache=cache, record=_recorded)
         summary = run_summary(prepared, result)
         check_completed(result, stop_signal)
         residuals = {c.split(".", 1)[1]: result.column(c) for c in result.columns if c.startswith("residual.")}
@@ -185,8 +194,10 @@ def run_batch(campaign_raw, run_ids, fmu_dir, grids, residuals):
     (:func:`run_case` with the process's :class:`harness.run.RunCache`).
     After the first run of the process, the objects then alive (modules,
     FMU instances, models) are frozen for the garbage collector: the
-    collections of later runs skip them.
+    collections of later runs skip them. In a Dask worker, the worker's
+    statistical profiler is stopped first (:func:`_stop_worker_profiler`).
     """
+    _stop_worker_profiler()
     rows = []
     for run_id in run_ids:
         rows.append(run_case(campaign_raw, run_id, fmu_dir, grids))
@@ -194,6 +205,30 @@ def run_batch(campaign_raw, run_ids, fmu_dir, grids, residuals):
             gc.collect()
             gc.freeze()
     return rows_table(rows, residuals)
+
+
+def _stop_worker_profiler():
+    """Stop the statistical profiler of the Dask worker running this task (nothing outside a worker).
+
+    A worker samples the stacks of its threads every 10 ms
+    (``distributed.worker.profile``) from its event-loop thread: in a run's
+    tight stepping loop that costs the run about a tenth of its processor
+    time, in the sampling itself and in handing the interpreter lock back and
+    forth. Campaign tasks need no profile (the rows carry their timings), so
+    the first batch a worker runs stops it, on any cluster (a local cluster
+    also starts its workers without it, :func:`_start_client`)."""
+    try:
+        from distributed import get_worker
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return
+    if getattr(worker, "_campaign_profiler_stopped", False):
+        return
+    for name in ("profile", "profile-cycle"):
+        callback = worker.periodic_callbacks.get(name)
+        if callback is not None:
+            worker.loop.add_callback(callback.stop)
+    worker._campaign_profiler_stopped = True
 
 
 def rows_table(rows, residuals):
@@ -336,6 +371,7 @@ def check_campaign_paths(out_dir):
 
 def _start_client(workers, scheduler):
     """(Client, cluster or None): a LocalCluster of ``workers`` single-thread processes, or ``scheduler``."""
+    import dask
     from dask.distributed import Client, LocalCluster
     if scheduler:
         try:
@@ -356,8 +392,9 @@ def _start_client(workers, scheduler):
     saved = list(sys.path)
     sys.path.insert(0, repo)
     try:
-        with warnings.catch_warnings():     # port 8787 taken (another cluster): any free port does
-            warnings.filterwarnings("ignore", message=".*Hosting the HTTP server on port.*")
+        # the workers' statistical profiler off (see _stop_worker_profiler): the nannies pass this to them
+        with warnings.catch_warnings(), dask.config.set({"distributed.worker.profile.enabled": False}):
+            warnings.filterwarnings("ignore", message=".*Hosting the HTTP server on port.*")   # port 8787 taken
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                                    silence_logs=logging.ERROR)
     finally:
@@ -383,6 +420,28 @@ def batch_size(todo, seconds_per_run, threads, requested=None):
     by_time = max(1, int(seconds / max(seconds_per_run, 1e-6)))
     by_balance = max(1, -(-todo // (4 * max(threads, 1))))
     return max(1, min(by_time, by_balance, 10_000))
+
+
+#: The smallest batch of the campaign's end (s of work): see :func:`batches`.
+TAIL_SECONDS = 2.0
+
+
+def batches(todo, size, threads, seconds_per_run, fixed=False):
+    """The run-id lists of the tasks, in order: ``size`` runs each, then smaller at the end.
+
+    Guided: once fewer than 2 x threads x ``size`` runs are left to submit,
+    a batch takes half a thread's share of them (left / (2 threads)), down
+    to TAIL_SECONDS of work, so the last batches are short and every worker
+    thread finishes within about one of them of the others (equal batches
+    would leave a thread idle for up to a whole batch at the end).
+    ``fixed`` (``--batch-runs``): every batch ``size`` runs."""
+    floor = max(1, int(TAIL_SECONDS / max(seconds_per_run, 1e-6)))
+    i = 0
+    while i < todo.size:
+        left = todo.size - i
+        n = size if fixed else max(1, min(size, max(floor, -(-left // (2 * max(threads, 1))))))
+        yield todo[i:i + n].tolist()
+        i += n
 
 
 class CampaignProgress:
@@ -587,7 +646,7 @@ def _run_tasks(campaign, todo, out_dir, residuals, fmu_dir, grids, workers, sche
         bar = CampaignProgress(todo.size + len(calibrated), f"campaign {campaign.name}", estimate,
                                log if progress else None, done=len(calibrated))
         raw = campaign.raw      # a few kB in each task: no scattered data to lose with the workers holding it
-        batches = (todo[i:i + size].tolist() for i in range(0, todo.size, size))
+        batches_left = batches(todo, size, threads, per_run, fixed=batch_runs is not None)
         pending = {}            # future key -> run ids
         seq = [0]
 
@@ -597,7 +656,7 @@ def _run_tasks(campaign, todo, out_dir, residuals, fmu_dir, grids, workers, sche
                               key=f"{campaign.name}-batch-{ids[0]}-{len(ids)}-{seq[0]}")
             pending[f.key] = ids
             return f
-        window = as_completed([submit(ids) for ids in itertools.islice(batches, IN_FLIGHT_PER_THREAD * threads)])
+        window = as_completed([submit(ids) for ids in itertools.islice(batches_left, IN_FLIGHT_PER_THREAD * threads)])
         counted = time.perf_counter()
         for future in window:
             ids = pending.pop(future.key)
@@ -620,7 +679,7 @@ def _run_tasks(campaign, todo, out_dir, residuals, fmu_dir, grids, workers, sche
             bar.update(len(ids))
             if scheduler and time.perf_counter() - counted > 5.0:    # workers come and go on a cluster
                 threads, counted = max(1, sum(client.nthreads().values())), time.perf_counter()
-            for ids in itertools.islice(batches, max(0, IN_FLIGHT_PER_THREAD * threads - len(pending))):
+            for ids in itertools.islice(batches_left, max(0, IN_FLIGHT_PER_THREAD * threads - len(pending))):
                 window.add(submit(ids))
     except CampaignLost:
         raise

@@ -290,20 +290,23 @@ class _OutputBuffer:
     for nothing else. ``index`` gives the first position of each variable.
     """
 
-    def __init__(self, inst, names, kind, rows):
+    def __init__(self, inst, names, kind, rows, logged=None):
         self.inst = inst
         self.kind = kind
         self.names = list(names)
         self.index = {}
         for j, n in enumerate(self.names):
             self.index.setdefault(n, j)
+        #: the variables of this buffer in the run's time series (None: all); a buffer with none is not logged
+        self.logged_names = set(self.names) if logged is None else set(logged) & set(self.names)
         self.n = len(self.names)
         self.value_type = inst.value_type[kind]
         self.values = (self.value_type * self.n)()
         self.vrs = (c_uint * self.n)(*[inst.vars[n].valueReference for n in self.names])
         self.get = inst.loop_call(inst.get_call[kind], *self.value_args(inst, self.vrs, self.n, self.values))
         self.row_bytes = self.n * sizeof(self.value_type)
-        self.log = (self.value_type * (self.n * rows))()          # row k: the values read at t_k
+        # row k: the values read at t_k (only for a buffer holding a logged variable)
+        self.log = (self.value_type * (self.n * rows))() if self.logged_names else None
 
     @staticmethod
     def value_args(inst, vrs, n, values):
@@ -319,10 +322,11 @@ class _OutputBuffer:
         return dst.loop_call(dst.set_call[self.kind], *self.value_args(dst, vrs, m, values))
 
     def logged(self, rows):
-        """ndarray (rows, n) of the values read at the first ``rows`` points."""
+        """ndarray (rows, n) of the values read at the first ``rows`` points: a view of the log, in its
+        type (float64, int32 or bool; the caller converts the columns it takes)."""
         dtype = np.float64 if self.kind == "Real" else (np.int32 if self.value_type is c_int else np.bool_)
         data = np.frombuffer(self.log, dtype=dtype, count=rows * self.n)
-        return data.reshape(rows, self.n).astype(np.float64)
+        return data.reshape(rows, self.n)
 
 
 class _SourceInputs:
@@ -455,7 +459,7 @@ class _LoopCalls:
         self.step_calls = [(inst.step_call[0], inst.component, inst.step_args, inst.step_call[1], inst)
                            for inst in order]
         self.fmi3_flags = [(inst.step_flags[1], inst.step_flags[2], inst) for inst in order if inst.version == 3]
-        self.logs = [(b.log, b.row_bytes, b.values) for b in buffers]
+        self.logs = [(b.log, b.row_bytes, b.values) for b in buffers if b.log is not None]
 
 
 class InstancePool:
@@ -913,7 +917,7 @@ class Master:
                 names += [v for v in dict.fromkeys(logged) if v not in names]
                 if not names:
                     continue
-                buffer = _OutputBuffer(inst, names, kind, rows)
+                buffer = _OutputBuffer(inst, names, kind, rows, logged)
                 buffers.append(buffer)
                 point_calls.append(buffer.get)
                 first = 0
@@ -930,13 +934,16 @@ class Master:
             return columns, data
         logged = {}
         for b in buffers:
+            if b.log is None:
+                continue
             block = b.logged(rows)
             for variable, j in b.index.items():
-                logged.setdefault((b.inst.name, variable), block[:, j])
+                if variable in b.logged_names:
+                    logged.setdefault((b.inst.name, variable), (block, j))
         for col, (_, port) in enumerate(self.wiring.logs):
-            values = logged.get((port.instance, port.variable))
-            if values is not None:
-                data[:, col] = values
+            found = logged.get((port.instance, port.variable))
+            if found is not None:
+                data[:, col] = found[0][:, found[1]]         # converted to float64 here, one column at a time
         return columns, data
 
 

@@ -556,11 +556,17 @@ def prepare_run(scenario, fmu_dir=None, build_missing=True, log=sys.stderr, cach
     return PreparedRun(scenario, fmu_dir, paths, point, trim_outputs, mds, thresholds, wiring, plan)
 
 
-def simulate(prepared, progress=False, log=sys.stderr, cache=None):
+def simulate(prepared, progress=False, log=sys.stderr, cache=None, record=None):
     """Co-simulate a :class:`PreparedRun` -> (harness.master.Result, the number of the signal that
-    stopped it or 0). ``progress``: a progress bar on ``log``; ``cache`` as in :func:`prepare_run`."""
+    stopped it or 0). ``progress``: a progress bar on ``log``; ``cache`` as in :func:`prepare_run`;
+    ``record``: a predicate on the logged column names (None: every column of the wiring's logs): only
+    the columns it keeps are copied at each point and assembled into the Result (same values, fewer
+    columns; a campaign keeps what its metrics need, :data:`harness.campaign.RECORDED`)."""
+    import dataclasses
     from design.common.progress import ProgressBar
     scenario, wiring = prepared.scenario, prepared.wiring
+    if record is not None:
+        wiring = dataclasses.replace(wiring, logs=[(c, p) for c, p in wiring.logs if record(c)])
     unzip = {inst: (extract_once if cache is None else cache.extracted)(wiring.fmus[inst]) for inst in wiring.fmus}
     times = scenario.step_size * np.arange(scenario.n_steps + 1)
     master = Master(wiring, prepared.plan, prepared.mds, scenario.step_size, scenario.n_steps, 0.0,

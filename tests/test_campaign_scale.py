@@ -52,6 +52,50 @@ def test_a_reset_instance_reruns_like_a_fresh_one(backend):
     assert np.std(again.column("wind.w")) > 0.0 and summary["faults"] == fresh_summary["faults"]
 
 
+@pytest.mark.parametrize("backend", ["pythonfmu", "native-fmi2", "native-fmi3"])
+def test_a_campaign_row_recording_only_its_signals_equals_the_full_recording(backend, monkeypatch):
+    """run_case records only the residuals, test statistics and alarm flags (harness.campaign.RECORDED): its
+    Result's columns are those of the full recording to the bit, and its rows equal, every column but the
+    timings, the rows computed from the full recording (every logged signal), with turbulence and noise."""
+    import harness.campaign as hc
+    from harness.campaign_file import parse_campaign, threshold_grid
+    from harness.run import prepare_run, simulate
+    folder = {"pythonfmu": built_fmus, "native-fmi2": lambda: built_native_fmus(2),
+              "native-fmi3": lambda: built_native_fmus(3)}[backend]()
+    raw = json.loads(json.dumps(CAMPAIGN))
+    raw["sample"]["turbulence"] = {"choices": ["light", "moderate"]}
+    c = parse_campaign(raw)
+    res = hc.campaign_residuals(folder)
+    grids = {ch: g.tolist() for ch, g in threshold_grid(c, {ch: c.thresholds.get(ch, t)
+                                                            for ch, t in res.items()}).items()}
+    scenario, _ = c.scenario(1)
+    prepared = prepare_run(scenario, folder, build_missing=False, log=None)
+    full, _ = simulate(prepared)
+    kept, _ = simulate(prepared, record=hc._recorded)
+    assert kept.columns == [col for col in full.columns if col.startswith(hc.RECORDED)] and len(kept.columns) >= 6
+    assert np.array_equal(kept.data, full.data[:, [full.columns.index(col) for col in kept.columns]])
+    assert len(full.columns) > 3 * len(kept.columns)
+    recorded = [hc.run_case(raw, i, folder, grids) for i in range(3)]
+    monkeypatch.setattr(hc, "_recorded", lambda column: True)          # every logged signal, as before
+    everything = [hc.run_case(raw, i, folder, grids) for i in range(3)]
+    for a, b in zip(recorded, everything):
+        assert a["status"] == "completed", a["error"]
+        assert _same_row(a, b, skip=("wall_time_s", "worker", "stepping_s", "stepping_cpu_s", "cpu_time_s"))
+
+
+def test_batches_shrink_at_the_end_and_cover_every_run_once():
+    """Guided batches: full size while many runs are left, then half a thread's share, down to 2 s of work;
+    every run id once, in order; --batch-runs keeps them equal."""
+    from harness.campaign import batches
+    todo = np.arange(5, 603, dtype=np.int64)
+    sizes = [len(b) for b in batches(todo, 66, 2, 0.3)]
+    assert np.concatenate([np.asarray(b) for b in batches(todo, 66, 2, 0.3)]).tolist() == todo.tolist()
+    assert sizes[:6] == [66] * 6 and sum(sizes) == todo.size
+    assert all(a >= b for a, b in zip(sizes[:-1], sizes[1:])) and max(sizes[-4:]) <= 6
+    assert [len(b) for b in batches(todo, 66, 2, 0.3, fixed=True)] == [66] * 9 + [4]
+    assert [len(b) for b in batches(np.arange(3), 10, 4, 1.0)] == [1, 1, 1]
+
+
 def _dataset_files(out):
     """{file name: (inode, mtime_ns, size)} of the dataset's files."""
     return {os.path.basename(p): (os.stat(p).st_ino, os.stat(p).st_mtime_ns, os.stat(p).st_size)

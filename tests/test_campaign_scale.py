@@ -93,7 +93,7 @@ def test_batches_shrink_at_the_end_and_cover_every_run_once():
     assert sizes[:6] == [66] * 6 and sum(sizes) == todo.size
     assert all(a >= b for a, b in zip(sizes[:-1], sizes[1:])) and max(sizes[-4:]) <= 6
     assert [len(b) for b in batches(todo, 66, 2, 0.3, fixed=True)] == [66] * 9 + [4]
-    assert [len(b) for b in batches(np.arange(3), 10, 4, 1.0)] == [1, 1, 1]
+    assert [len(b) for b in batches(np.arange(3), 10, 4, 5.0)] == [1, 1, 1]          # 5 s runs: floor 1 run
 
 
 def _dataset_files(out):

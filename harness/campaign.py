@@ -49,6 +49,7 @@ per monitored residual ``<ch>``:
 ``DIR/campaign.json`` (:func:`harness.metrics.residual_statistics`), from
 which :mod:`harness.campaign_stats` computes ROC curves without a rerun.
 """
+import contextlib
 import gc
 import itertools
 import json
@@ -369,8 +370,11 @@ def check_campaign_paths(out_dir):
         raise CampaignError(f"-o: {err}") from None
 
 
-def _start_client(workers, scheduler):
-    """(Client, cluster or None): a LocalCluster of ``workers`` single-thread processes, or ``scheduler``."""
+def _start_client(workers, scheduler, path_set=False):
+    """(Client, cluster or None): a LocalCluster of ``workers`` single-thread processes, or ``scheduler``.
+
+    ``path_set``: the caller has put the repository first on ``sys.path`` (and takes it off): this may then run
+    in another thread (:func:`_start_local_while_calibrating`)."""
     import dask
     from dask.distributed import Client, LocalCluster
     if scheduler:
@@ -380,26 +384,79 @@ def _start_client(workers, scheduler):
             return Client(scheduler, timeout="20s"), None
         except (OSError, TimeoutError, ValueError) as err:
             raise CampaignError(f"--scheduler: cannot connect to {scheduler}: {err}") from None
+    repo = _worker_environment()
+    # The worker processes start with this process's sys.path; a process that has run FMUs has their
+    # resources folders on it (pythonfmu adds them), holding a partial copy of the project: the
+    # repository goes first so that the workers import the whole project from it.
+    saved = list(sys.path)
+    if not path_set:
+        sys.path.insert(0, repo)
+    try:
+        # the workers' statistical profiler off (see _stop_worker_profiler): the nannies pass this to them;
+        # another thread's caller filters the warnings itself (catch_warnings is not thread-safe)
+        with contextlib.nullcontext() if path_set else warnings.catch_warnings(), \
+                dask.config.set({"distributed.worker.profile.enabled": False}):
+            warnings.filterwarnings("ignore", message=_PORT_TAKEN)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+    finally:
+        if not path_set:
+            sys.path[:] = saved
+    return Client(cluster), cluster
+
+
+#: The warning of a cluster whose HTTP port 8787 is taken (another cluster): any free port does.
+_PORT_TAKEN = r"(?s).*Hosting the HTTP server on port"          # the message starts "Port 8787 is already in use.\n"
+
+
+def _worker_environment():
+    """The environment local workers inherit: the repository on PYTHONPATH, one BLAS thread; returns the
+    repository's path."""
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path = os.environ.get("PYTHONPATH", "")
     if repo not in path.split(os.pathsep):
         os.environ["PYTHONPATH"] = repo + (os.pathsep + path if path else "")
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    # The worker processes start with this process's sys.path; a process that has run FMUs has their
-    # resources folders on it (pythonfmu adds them), holding a partial copy of the project: the
-    # repository goes first so that the workers import the whole project from it.
-    saved = list(sys.path)
+    return repo
+
+
+def _start_local_while_calibrating(workers, calibrate):
+    """(Client, LocalCluster, ``calibrate()``): the local cluster started in a thread while this thread makes the
+    calibration runs (the workers spawn and import on the other cores meanwhile, instead of after them)."""
+    import threading
+    repo = _worker_environment()
     sys.path.insert(0, repo)
+    box = {}
+
+    def start():
+        try:
+            box["client"] = _start_client(workers, None, path_set=True)
+        except BaseException as err:        # re-raised in the calling thread
+            box["error"] = err
+    thread = threading.Thread(target=start, name="campaign-cluster-start", daemon=True)
+    filters = warnings.catch_warnings()
+    filters.__enter__()
+    warnings.filterwarnings("ignore", message=_PORT_TAKEN)
+    thread.start()
     try:
-        # the workers' statistical profiler off (see _stop_worker_profiler): the nannies pass this to them
-        with warnings.catch_warnings(), dask.config.set({"distributed.worker.profile.enabled": False}):
-            warnings.filterwarnings("ignore", message=".*Hosting the HTTP server on port.*")   # port 8787 taken
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+        calibration = calibrate()
+    except BaseException:
+        thread.join()
+        for closeable in box.get("client", ()):
+            try:
+                closeable.close()
+            except Exception:
+                pass
+        raise
     finally:
-        sys.path[:] = saved
-    return Client(cluster), cluster
+        thread.join()
+        filters.__exit__(None, None, None)
+        if repo in sys.path:
+            sys.path.remove(repo)
+    if "error" in box:
+        raise box["error"]
+    return (*box["client"], calibration)
 
 
 #: A batch is sized to take about this long on a worker (s): few tasks and files, yet a lost worker costs
@@ -613,7 +670,14 @@ def estimate_seconds(runs, cpu_per_run, first_run_s, last_run_s, threads, cores,
 def _run_tasks(campaign, todo, out_dir, residuals, fmu_dir, grids, workers, scheduler, batch_runs, log, progress):
     """Submit the runs ``todo`` in batches, a bounded number in flight; write each batch as it comes back."""
     from dask.distributed import as_completed
-    client, cluster = _start_client(workers, scheduler)
+
+    def calibrate():
+        return _calibrate(campaign, todo, fmu_dir, grids, residuals, out_dir)
+    if scheduler:               # connected first: a scheduler that cannot be reached runs nothing
+        client, cluster = _start_client(workers, scheduler)
+        calibration = None
+    else:
+        client, cluster, calibration = _start_local_while_calibrating(workers, calibrate)
     bar = None
     # a lost scheduler is reported in one line (CampaignLost), not in the client's reconnection tracebacks
     quiet = [(logging.getLogger(n), logging.getLogger(n).level) for n in ("distributed.client", "distributed.comm",
@@ -632,7 +696,7 @@ def _run_tasks(campaign, todo, out_dir, residuals, fmu_dir, grids, workers, sche
                 raise CampaignError(f"--scheduler: {scheduler} has no workers (waited {WORKER_WAIT_S:g} s)") from None
             threads = sum(client.nthreads().values())
         cores = threads if scheduler else min(workers, os.cpu_count() or 1)
-        cpu_run, first_run, per_run, calibrated = _calibrate(campaign, todo, fmu_dir, grids, residuals, out_dir)
+        cpu_run, first_run, per_run, calibrated = calibration or calibrate()
         todo = todo[len(calibrated):]
         size = batch_size(todo.size, per_run, threads, batch_runs)
         load = None if scheduler else os.getloadavg()[0]

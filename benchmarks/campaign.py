@@ -220,6 +220,11 @@ def part_throughput(args):
     print(f"  processor time of the workers {cpu:6.1f} s: {simulated / cpu:6.0f}x real time per core, "
           f"{simulated / cpu / single_cpu * 100:4.0f} % of the single run's processor speed; runs per second per "
           f"core {table.num_rows / cpu:5.2f} (60 s runs)")
+    run_cpu = float(np.nansum(np.asarray(table.column("cpu_time_s").to_pylist(), dtype=float)))
+    step_cpu = float(np.nansum(np.asarray(table.column("stepping_cpu_s").to_pylist(), dtype=float)))
+    print(f"  in the workers' rows: whole runs at {simulated / run_cpu:6.0f}x real time per core (processor), their "
+          f"stepping at {simulated / step_cpu:6.0f}x; the rest of the workers' processor time (start-up, Dask) "
+          f"{cpu - run_cpu:5.1f} s")
     print_scale_table(table.num_rows / cpu, table.num_rows / wall / args.workers, raw["stop_time"])
 
 

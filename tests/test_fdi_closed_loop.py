@@ -21,19 +21,35 @@ SCENARIO = manoeuvre("test", 60.0, 0.01, (5.0, 35.0, 0.05, 20.0), (8.0, 3.0),
                       TimedFault("thrust", "loss_of_effectiveness", 40.0, 55.0, 0.4)))
 
 
+def _numbers(obj):
+    """The numeric content of an artifact dict (``created_by`` and other provenance left out)."""
+    if isinstance(obj, dict):
+        return {k: _numbers(v) for k, v in obj.items() if k not in ("created_by", "approximation")}
+    if isinstance(obj, list):
+        return [_numbers(v) for v in obj]
+    return obj
+
+
 @pytest.fixture(scope="module")
 def setup(faser_data):
-    from design.fdi.affine_lpv import validate_model_dict
-    from design.fdi.geometric import bank_to_dict, design_filter_bank
-    from design.control.hinf import design_hinf_controller
+    """The plant, the FDI model built here, and the filter bank and H-infinity controller the FMU pipeline
+    designed from scratch (the tests' shared artifacts, ``python -m fmus build``'s design steps: the same
+    designs at 25 m/s, 100 m, decay rate 1/s; re-designing them here would repeat 30 s of LMI solves). The
+    artifact's model must be the one built here, number for number."""
+    import os
+    from fmu_test_support import design_artifacts
+    artifacts = design_artifacts("faser")
     plant = AircraftPlant(faser_data)
     model = build_fdi_model(plant.rigid_body, 25.0, 100.0)
-    ref = model.reference
-    rho_ref = model.rho(np.array([ref.speed, ref.alpha, 0.0, ref.theta, ref.altitude]))
-    am = validate_model_dict(json.loads(json.dumps(model.to_dict())))
-    designs = design_filter_bank(am, decay_rate=1.0, reference_rho=rho_ref, progress=False)
-    bank = json.loads(json.dumps(bank_to_dict(designs, am, {"decay_rate": 1.0})))
-    ctrl = design_hinf_controller(plant.rigid_body, 25.0, 100.0)["artifact"]
+    with open(os.path.join(artifacts, "fdi_model.json")) as fh:
+        shipped_model = json.load(fh)
+    built = json.loads(json.dumps(model.to_dict()))
+    assert _numbers(built) == {k: v for k, v in _numbers(shipped_model).items() if k in built}
+    with open(os.path.join(artifacts, "fdi_filters.json")) as fh:
+        bank = json.load(fh)
+    assert bank["created_by"]["options"]["decay_rate"] == 1.0
+    with open(os.path.join(artifacts, "hinf_controller.json")) as fh:
+        ctrl = json.load(fh)
     return {"plant": plant, "model": model, "bank": bank, "ctrl": ctrl, "lpv": LPVPlant.from_model(model)}
 
 

@@ -21,6 +21,7 @@ All inputs and outputs are SI (m/s, m, rad, N). Bad input exits with status 2
 and one line on stderr naming the problem.
 """
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -212,7 +213,27 @@ def _add_grid(p):
     p.add_argument("--gamma", type=_finite("gamma"), default=0.0, help="rad")
 
 
-def build_parser():
+#: The commands defined in their own modules: name -> (module, function adding its subparser to ``sub``).
+COMMAND_MODULES = {
+    "fdi": ("design.fdi.cli", "add_fdi_parser"),                               # fdi MODEL.json -o FILTERS.json
+    "fdi-model": ("design.fdi.model_cli", "add_fdi_model_parser"),             # fdi-model --aircraft faser -o MODEL.json
+    "fdi-full-model": ("design.fdi.full_model", "add_fdi_full_model_parser"),
+    "fdi-full-bank": ("design.fdi.full_bank", "add_fdi_full_bank_parser"),     # fdi-full-bank MODEL.json -o BANK.json
+    "fdi-lon-bank": ("design.fdi.longitudinal_projection", "add_fdi_lon_bank_parser"),
+    "fdi-wind": ("design.fdi.wind_decoupling", "add_fdi_wind_parser"),         # fdi-wind --aircraft faser [-o REPORT]
+    "hinf": ("design.closed_loop.hinf_command", "add_hinf_parser"),            # hinf --aircraft faser -o CONTROLLER.json
+    "envelope-controller": ("design.closed_loop.envelope_command", "add_envelope_parser"),
+    "lateral": ("design.control.lateral", "add_lateral_parser"),               # lateral --aircraft faser -o LATERAL.json
+    "fdi-sim": ("design.closed_loop.stabilizer_sim", "add_fdi_sim_command"),   # closed-loop FDI experiment (both aircraft)
+    "polytopic": ("design.polytopic.cli", "add_polytopic_parser"),             # polytopic -o FILE.json
+    "qlpv": ("design.qlpv.methods", "add_qlpv_parser"),                        # qlpv --method shin --grid 20x20 -o FILE
+    "report": ("design.report.cli", "add_report_parser"),                      # report -o build/report
+}
+
+
+def build_parser(argv=None):
+    """The parser of every command; ``argv`` (the command line) naming one of :data:`COMMAND_MODULES`: that
+    command's only (its module alone is imported: a design step starts in about half the time)."""
     from design.common.cli_types import OneLineErrorParser
     from design.common.output_paths import output_dir, output_file
     parser = OneLineErrorParser(prog="python -m design", description=__doc__.split("\n")[0])
@@ -246,38 +267,16 @@ def build_parser():
     p.add_argument("-o", "--output", type=output_file, required=True, help="result path (JSON)")
     p.add_argument("--plot-dir", type=output_dir, default=None, help="write extended_stability.png here")
     p.set_defaults(func=cmd_stability)
-    from design.fdi.cli import add_fdi_parser   # fdi MODEL.json -o FILTERS.json
-    add_fdi_parser(sub)
-    from design.fdi.model_cli import add_fdi_model_parser   # fdi-model --aircraft faser -o MODEL.json
-    add_fdi_model_parser(sub)
-    from design.fdi.full_model import add_fdi_full_model_parser   # fdi-full-model --aircraft faser -o MODEL.json
-    add_fdi_full_model_parser(sub)
-    from design.fdi.full_bank import add_fdi_full_bank_parser   # fdi-full-bank MODEL.json -o BANK.json
-    add_fdi_full_bank_parser(sub)
-    from design.fdi.longitudinal_projection import add_fdi_lon_bank_parser   # fdi-lon-bank --aircraft faser -o BANK
-    add_fdi_lon_bank_parser(sub)
-    from design.fdi.wind_decoupling import add_fdi_wind_parser   # fdi-wind --aircraft faser [-o REPORT.json]
-    add_fdi_wind_parser(sub)
-    from design.closed_loop.hinf_command import add_hinf_parser   # hinf --aircraft faser -o CONTROLLER.json
-    add_hinf_parser(sub)
-    from design.closed_loop.envelope_command import add_envelope_parser   # envelope-controller -o CONTROLLER.json
-    add_envelope_parser(sub)
-    from design.control.lateral import add_lateral_parser   # lateral --aircraft faser -o LATERAL.json
-    add_lateral_parser(sub)
-    from design.closed_loop.fdi_sim_cli import add_fdi_sim_parser   # fdi-sim: closed-loop FDI experiment
-    from design.closed_loop.stabilizer_sim import fdi_sim_command   # ... and the 747's (aircraft with a stabiliser)
-    add_fdi_sim_parser(sub).set_defaults(func=fdi_sim_command)
-    from design.polytopic.cli import add_arguments as add_polytopic_arguments   # polytopic -o FILE.json
-    add_polytopic_arguments(sub.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
-    from design.qlpv.methods import add_qlpv_parser   # qlpv --method shin|single-reference|jacobian --grid 20x20 -o FILE.json
-    add_qlpv_parser(sub)
-    from design.report.cli import add_report_parser   # report -o build/report
-    add_report_parser(sub)
+    only = argv[0] if argv and argv[0] in COMMAND_MODULES else None
+    for name, (module, adder) in COMMAND_MODULES.items():
+        if only is None or name == only:          # one command asked for: import its module only (startup time)
+            getattr(importlib.import_module(module), adder)(sub)
     return parser
 
 
 def main(argv=None):
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if getattr(args, "n_speeds", 2) < 2:
         parser.exit(2, "python -m design: n-speeds: must be at least 2\n")

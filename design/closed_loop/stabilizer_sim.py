@@ -84,6 +84,12 @@ def run_b747_fdi_sim(args, plant, write):
     return summary, write(f"fdi_summary_{scen.name}.json", summary)
 
 
+def add_fdi_sim_command(subparsers):
+    """Add ``fdi-sim`` (:func:`design.closed_loop.fdi_sim_cli.add_fdi_sim_parser`), run by :func:`fdi_sim_command`."""
+    from design.closed_loop.fdi_sim_cli import add_fdi_sim_parser
+    add_fdi_sim_parser(subparsers).set_defaults(func=fdi_sim_command)
+
+
 def fdi_sim_command(args):
     """``python -m design fdi-sim``: the 747 experiment for an aircraft with a stabiliser, else FASER's
     (:func:`design.closed_loop.fdi_sim_cli.run_fdi_sim_command`)."""

@@ -83,6 +83,11 @@ VERSION = 1
 SOLVERS = ("CLARABEL", "SCS")     # cvxpy solvers for the LMIs (imported only when the command runs)
 
 
+def add_polytopic_parser(subparsers):
+    """Add the ``polytopic`` subcommand (:func:`add_arguments`) to ``subparsers``."""
+    add_arguments(subparsers.add_parser("polytopic", help="descriptor polytopic model and GS-dsc gains -> JSON"))
+
+
 def add_arguments(p):
     """Options of the ``polytopic`` subcommand (argparse parser ``p``)."""
     p.add_argument("--aircraft", default="faser", choices=KNOWN_AIRCRAFT, help="faser or b747 (default faser)")

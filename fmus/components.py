@@ -217,6 +217,7 @@ OPTIONAL_SPECS = (
             design_modules=("fdi/scheduled_projection.py", "fdi/full_scheduling.py"),
             artifacts=(("fdi_lon_bank.json", "fdi_lon_bank.json"),),
             design_steps=(DesignStep("fdi_lon_bank.json", ("fdi-lon-bank", "--aircraft", "{aircraft}", "--quiet")),),
+            alarm_bank="projection", residual_names=("fdi_lon_bank.json", "groups", "name"),
             description="scheduled projection FDI bank of the longitudinal motion with air data (thrust, elevator; "
                         "any aircraft; docs/fdi-in-flight.md)"),
 )

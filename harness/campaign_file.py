@@ -13,6 +13,7 @@ Format (SI units; every key is checked, an unknown one is an error naming it)::
     [fdi]
     thresholds = {elevator = 0.02, thrust = 2.0}    # optional: the alarm thresholds of the runs
     grace = 5.0                      # s, as in a scenario
+    bank = "projection"              # optional, as in a scenario (the FDI bank the runs fly)
     target_false_alarms_per_hour = 1.0              # for the threshold choice of the statistics
     roc_points = 60                  # thresholds per residual kept for the ROC (log-spaced)
     roc_range = {elevator = [1e-4, 1.0]}            # optional per residual; default run threshold x [1e-2, 1e2]
@@ -58,7 +59,7 @@ SAMPLED = ("fault_channel", "fault_kind", "onset", "duration", "magnitude", "spe
            "turbulence", "noise", "wind_north", "wind_east", "wind_down", "mass_scale", "aero_scale")
 TOP_KEYS = {"name", "description", "aircraft", "runs", "base_seed", "stop_time", "step_size", "controller",
             "command", "fdi", "sample", "substeps"}
-FDI_KEYS = {"thresholds", "grace", "target_false_alarms_per_hour", "roc_points", "roc_range"}
+FDI_KEYS = {"thresholds", "grace", "bank", "target_false_alarms_per_hour", "roc_points", "roc_range"}
 DEFAULTS = {"fault_channel": "none", "fault_kind": "loss_of_effectiveness", "onset": 0.0, "duration": math.inf,
             "speed": 25.0, "altitude": 100.0, "gamma": 0.0, "turbulence": "none", "noise": 0.0,
             "wind_north": 0.0, "wind_east": 0.0, "wind_down": 0.0, "mass_scale": 1.0, "aero_scale": 1.0}
@@ -198,7 +199,8 @@ class Campaign:
         raw = {"name": f"{self.name}-{run_id:06d}", "aircraft": self.raw["aircraft"],
                "stop_time": self.stop_time, "step_size": self.step_size,
                "trim": {"speed": p["speed"], "altitude": p["altitude"], "gamma": p["gamma"]},
-               "seed": p["seed"], "fdi": {"grace": self.grace, "thresholds": dict(self.thresholds)},
+               "seed": p["seed"], "fdi": {"grace": self.grace, "thresholds": dict(self.thresholds),
+                                          **{k: v for k, v in self.raw.get("fdi", {}).items() if k == "bank"}},
                "wind": {"turbulence": p["turbulence"], "north": p["wind_north"], "east": p["wind_east"],
                         "down": p["wind_down"]},
                "sensors": {"noise": p["noise"]}, "mass_scale": p["mass_scale"], "aero_scale": p["aero_scale"]}
@@ -322,7 +324,7 @@ def parse_campaign(raw, default_name="campaign"):
     # the fixed part is a scenario: check it (and the thresholds) by parsing one
     base = {"name": name, "aircraft": raw["aircraft"], "stop_time": raw.get("stop_time"),
             "step_size": raw.get("step_size"), "trim": {"speed": _lowest(sample, "speed"), "altitude": 100.0},
-            "fdi": {k: fdi[k] for k in ("thresholds", "grace") if k in fdi}}
+            "fdi": {k: fdi[k] for k in ("thresholds", "grace", "bank") if k in fdi}}
     for key in ("controller", "substeps", "command"):
         if key in raw:
             base[key] = raw[key]

@@ -79,6 +79,14 @@ def check_disjoint(design, evaluation):
                             f"{min(shared)}); choose another base_seed")
 
 
+def check_same_bank(evaluation, bank):
+    """CampaignError unless the evaluation campaign's runs fly the bank the thresholds are for."""
+    flown = evaluation.scenario(0)[0].fdi_bank
+    if flown != bank:
+        raise CampaignError(f"--evaluation: fdi.bank: the evaluation campaign flies the {flown} bank; the "
+                            f"thresholds are for the {bank} bank")
+
+
 def design_run(campaign_raw, run_id, fmu_dir):
     """One design run: {run_id, status, time step, residuals {c: list}, faults [(channel, start, stop)],
     turbulence, error}. Never raises."""
@@ -246,7 +254,7 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     """
     from design.fdi.alarm import THRESHOLDS_FORMAT, check_thresholds
     from harness.campaign_stats import rate_upper_bound
-    from harness.closed_loop import FMU_FILES
+    from harness.closed_loop import FDI_KEYS
     from harness.run import locate_fmus
     campaign = load_campaign(campaign_path)
     target = campaign.target_false_alarms_per_hour
@@ -268,15 +276,15 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
         if evaluation.thresholds:
             raise CampaignError("--evaluation: fdi.thresholds: the evaluation runs the FMUs' defaults; give none")
     work_dir = work_dir or os.path.join("build", "thresholds")
-    if fmu_dir is None:         # the native FMUs (their alarm defaults do not matter: the residuals are kept)
-        from fmus.build import build_fmus
-        fmu_dir = os.path.join(work_dir, "design_fmus")
-        if not os.path.isfile(os.path.join(fmu_dir, "build_manifest.json")):
-            build_fmus(fmu_dir, aircraft=campaign.raw["aircraft"], backend="native", platforms="host", log=log)
-    fmu_dir = os.path.abspath(fmu_dir)
     scenario, _ = campaign.scenario(0)
+    bank = scenario.fdi_bank          # the alarm bank of the FDI FMU the runs fly (design.fdi.alarm BANKS)
+    if evaluation is not None:
+        check_same_bank(evaluation, bank)
+    if fmu_dir is None:         # the native FMUs (their alarm defaults do not matter: the residuals are kept)
+        fmu_dir = os.path.join(work_dir, "design_fmus")
+        build_bank_fmus(fmu_dir, campaign.raw["aircraft"], bank, None, log)
+    fmu_dir = os.path.abspath(fmu_dir)
     paths = locate_fmus(scenario, fmu_dir, build_missing=True, log=log)
-    bank = "full" if scenario.fdi_bank == "full" else "longitudinal"
     if log is not None:
         log.write(f"thresholds: design campaign {campaign.name}: {campaign.runs} runs, {have:.2f} fault-free "
                   f"flight hours (>= {need:.2f} h for a {CONFIDENCE:.0%} bound of {target:g}/h)\n")
@@ -297,7 +305,7 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
                "seeds": run_seeds(campaign), "flight_hours": hours, "fault_free_hours": have,
                "design_false_alarms": 0, "target_false_alarms_per_hour": target, "confidence": CONFIDENCE,
                "upper_bound_per_hour": rate_upper_bound(0, have, CONFIDENCE),
-               "fdi_fmu_sha256": _sha256(paths[("fdi_full" if bank == "full" else "fdi")]),
+               "fdi_fmu_sha256": _sha256(paths[FDI_KEYS[bank]]),
                "candidates": table, "detectability_bound": bound,
                "evaluation": None if evaluation is None else {
                    "campaign": os.path.relpath(evaluation_path), "base_seed": evaluation.base_seed,
@@ -318,16 +326,35 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     return doc
 
 
+def build_bank_fmus(fmu_dir, aircraft, bank, thresholds_path, log):
+    """The native FMUs (this machine's binaries) of ``fmus build`` into ``fmu_dir``, and the bank's FDI FMU when
+    the default build has none (the projection bank's, ``--only fdi_lon_bank``), with ``thresholds_path`` as
+    the bank's alarm defaults (None: the committed ones). A folder with a build manifest is kept as it is
+    when no thresholds file is given (the design runs read the residuals, not the alarms)."""
+    from fmus.build import build_fmus
+    from fmus.components import FMU_SPECS, OPTIONAL_SPECS
+    from harness.closed_loop import FDI_KEYS
+    key = FDI_KEYS[bank]
+    spec = next(s for s in FMU_SPECS + OPTIONAL_SPECS if s.harness_key == key)
+    have = os.path.isfile(os.path.join(fmu_dir, "build_manifest.json"))
+    thresholds = None if thresholds_path is None else [thresholds_path]
+    if thresholds_path is not None or not have:
+        # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
+        # took longer than the campaign)
+        build_fmus(fmu_dir, aircraft=aircraft, backend="native", platforms="host", log=log,
+                   thresholds=None if spec in OPTIONAL_SPECS else thresholds)
+    if spec in OPTIONAL_SPECS and (thresholds_path is not None or not os.path.isfile(
+            os.path.join(fmu_dir, spec.file_name))):
+        build_fmus(fmu_dir, aircraft=aircraft, backend="native", platforms="host", log=log, only=[spec.key],
+                   thresholds=thresholds)
+
+
 def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log):
     """Build the native FMUs with the thresholds file and run the evaluation campaign on them; writes
     ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics."""
-    from fmus.build import build_fmus
     from harness.campaign import run_campaign
     fmu_dir = os.path.join(work_dir, "fmus")
-    # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
-    # took longer than the campaign)
-    build_fmus(fmu_dir, aircraft=doc["aircraft"], backend="native", thresholds=[thresholds_path], platforms="host",
-               log=log)
+    build_bank_fmus(fmu_dir, doc["aircraft"], doc["bank"], thresholds_path, log)
     out = os.path.join(work_dir, "evaluation")
     stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=False, log=log)
     text = evaluation_table(stats, doc, bound_check(out, doc))
@@ -356,6 +383,7 @@ def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys
         raise CampaignError(f"--evaluate-only: {err}") from None
     if evaluation.thresholds:
         raise CampaignError("--evaluation: fdi.thresholds: the evaluation runs the FMUs' defaults; give none")
+    check_same_bank(evaluation, doc["bank"])
     prov = doc["provenance"]
     if prov.get("base_seed") == evaluation.base_seed:
         raise CampaignError(f"--evaluation: base_seed {evaluation.base_seed} is the design campaign's; the "

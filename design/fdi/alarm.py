@@ -125,7 +125,10 @@ def rms_series(residual, step_size, window):
 
 # ---------------------------------------------------------------------- thresholds files
 THRESHOLDS_FORMAT = "fdi-alarm-thresholds"
-BANKS = ("longitudinal", "full")
+#: The banks a thresholds file can be for: the observer bank of the longitudinal channels (FdiFilterBankFmu), the
+#: full seven-channel projection bank (FdiFullBankFmu) and the longitudinal projection bank with air data
+#: (FdiLonBankFmu, ``[fdi] bank = "projection"``).
+BANKS = ("longitudinal", "full", "projection")
 
 
 class ThresholdsFileError(ValueError):

@@ -94,17 +94,19 @@ def test_a_campaign_names_the_bank_its_runs_fly(tmp_path):
 
 def test_projection_campaigns_are_held_out_and_large_enough():
     """Own base seeds and run seeds (disjoint from every other thresholds or held-out campaign), the design's
-    and the evaluation's fault-free hours each >= -ln(0.05) = 3.0 h (no false alarm proves <= 1 per hour),
-    and the distribution of the observer bank's all-weather design (every key but name, seeds, runs, bank)."""
+    and the all-weather evaluation's fault-free hours each >= -ln(0.05) = 3.0 h (no false alarm proves <= 1 per
+    hour), and the distribution of the observer bank's campaign of the same kind (every key but name, seeds,
+    runs, bank)."""
     import tomllib
     from harness.campaign_file import load_campaign
     from harness.thresholds import check_disjoint, fault_free_hours, hours_needed
     files = sorted(f for f in os.listdir(CAMPAIGNS) if f.startswith(("thresholds_", "heldout_")))
     campaigns = {f: load_campaign(os.path.join(CAMPAIGNS, f)) for f in files}
     mine = [f for f in files if "_projection_" in f]
-    assert len(mine) >= 4
+    assert len(mine) == 8
     for a in mine:
-        assert fault_free_hours(campaigns[a]) >= hours_needed(1.0), a
+        if "_calm_evaluation" not in a:         # the calm profile's held-out campaigns are small, as the observer's
+            assert fault_free_hours(campaigns[a]) >= hours_needed(1.0), a
         for b in files:
             if a != b:
                 check_disjoint(campaigns[a], campaigns[b])

@@ -5,7 +5,8 @@
 1. makes sure the design artifacts exist under ``artifacts_dir``
    (default ``build/design``), running the design step that writes each
    missing one (:func:`fmus.components.ensure_artifacts`);
-2. builds each FMU of :data:`fmus.components.FMU_SPECS` with the backend
+2. builds each FMU of :func:`fmus.components.default_specs` (:data:`fmus.components.FMU_SPECS`, and the
+   projection bank's FMU where it is the aircraft's default longitudinal bank) with the backend
    (:mod:`fmus.pythonfmu.build` by default, or the C backend :mod:`fmus.native.build`);
 3. validates every FMU with ``fmpy.validation.validate_fmu`` (a problem
    fails the build) and writes ``DIR/build_manifest.json``.
@@ -14,9 +15,9 @@ import json
 import os
 import sys
 
-from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FMU_SPECS, FmuBuildError,
-                             aircraft_data_record, alarm_thresholds, ensure_artifacts, provenance, spec_by_key,
-                             specs_for_aircraft)
+from fmus.components import (DEFAULT_ARTIFACTS_DIR, DEFAULT_OUTPUT_DIR, FmuBuildError,
+                             aircraft_data_record, alarm_thresholds, default_specs, ensure_artifacts, provenance,
+                             spec_by_key, specs_for_aircraft)
 from design.common.atomic_files import write_text
 from fmus.packaging import sha256_of, validate
 
@@ -69,7 +70,7 @@ def build_fmus(out_dir=DEFAULT_OUTPUT_DIR, artifacts_dir=DEFAULT_ARTIFACTS_DIR, 
                                     provenance(spec, paths, ac), native_platforms)
     else:
         from fmus.pythonfmu.build import build_fmu
-    specs = [spec_by_key(k) for k in only] if only else list(FMU_SPECS)
+    specs = [spec_by_key(k) for k in only] if only else default_specs(aircraft)
     specs, skipped = specs_for_aircraft(specs, aircraft)
     if backend == "native":             # components without C yet: skipped, and said so on stderr
         from fmus.native.build import not_covered

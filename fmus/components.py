@@ -222,6 +222,26 @@ OPTIONAL_SPECS = (
                         "any aircraft; docs/fdi-in-flight.md)"),
 )
 
+#: The longitudinal FDI bank (``[fdi] bank``, design.fdi.alarm BANKS) a scenario flies when it names none and has
+#: no heading or roll command, per aircraft (default "longitudinal", the observer bank FdiFilterBankFmu):
+#: "projection", the longitudinal projection bank with air data, where it meets more of issue 24's targets on
+#: its held-out campaign than the observer bank (docs/fdi-evaluation-projection.md); its FMU FdiLonBankFmu
+#: is then part of the aircraft's default build (:func:`default_specs`), with its thresholds file.
+DEFAULT_LON_BANK = {"faser": "longitudinal", "b747": "longitudinal"}
+
+
+def default_lon_bank(aircraft="faser"):
+    """The ``[fdi] bank`` of a scenario of the aircraft that names none (and flies no lateral command)."""
+    return DEFAULT_LON_BANK.get(aircraft, "longitudinal")
+
+
+def default_specs(aircraft="faser"):
+    """The specs ``fmus build`` builds without ``--only`` for the aircraft (before :func:`specs_for_aircraft`):
+    :data:`FMU_SPECS`, and FdiLonBankFmu where the projection bank is the aircraft's default longitudinal bank."""
+    extra = [s for s in OPTIONAL_SPECS if s.key == "fdi_lon_bank" and default_lon_bank(aircraft) == "projection"]
+    return list(FMU_SPECS) + extra
+
+
 #: The design step of each artifact file name (from the specs' ``design_steps``: those a default build runs).
 DESIGN_STEPS = {step.artifact: step for spec in FMU_SPECS for step in spec.design_steps}
 #: ... and those of the optional specs (run when such an FMU is built and its artifact is missing).

@@ -263,7 +263,8 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = SPEC_KEY
     keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
-    known = {s.key for s in FMU_SPECS}
+    from fmus.components import default_specs
+    known = {s.key for s in default_specs(scenario.aircraft)}
     fdi = fdi_key(scenario)
     if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
         keys.append(fdi)

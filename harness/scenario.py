@@ -329,7 +329,9 @@ def _parse_fdi(raw, aircraft, lateral_commands):
     _unknown_keys(fdi, FDI_KEYS, "fdi.")
     # a heading or roll command: the full bank (the longitudinal bank's model is wings-level, so bank
     # angles and turn rates set off its residuals: it would false-alarm on every heading change)
-    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="full" if lateral_commands else "longitudinal")
+    # without: the aircraft's default longitudinal bank (fmus.components.DEFAULT_LON_BANK)
+    from fmus.components import default_lon_bank
+    fdi_bank = _choice(fdi, "bank", FDI_BANKS, "fdi.", default="full" if lateral_commands else default_lon_bank(aircraft))
     if lateral_commands and fdi_bank == "longitudinal":
         raise ScenarioError(f"fdi.bank: \"longitudinal\" false-alarms on {lateral_commands[0]} changes (its model "
                             "is wings-level); use \"full\" (the default with a heading or roll command)")

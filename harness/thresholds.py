@@ -332,19 +332,19 @@ def build_bank_fmus(fmu_dir, aircraft, bank, thresholds_path, log):
     the bank's alarm defaults (None: the committed ones). A folder with a build manifest is kept as it is
     when no thresholds file is given (the design runs read the residuals, not the alarms)."""
     from fmus.build import build_fmus
-    from fmus.components import FMU_SPECS, OPTIONAL_SPECS
+    from fmus.components import FMU_SPECS, OPTIONAL_SPECS, default_specs
     from harness.closed_loop import FDI_KEYS
     key = FDI_KEYS[bank]
     spec = next(s for s in FMU_SPECS + OPTIONAL_SPECS if s.harness_key == key)
+    extra = spec not in default_specs(aircraft)
     have = os.path.isfile(os.path.join(fmu_dir, "build_manifest.json"))
     thresholds = None if thresholds_path is None else [thresholds_path]
     if thresholds_path is not None or not have:
         # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
         # took longer than the campaign)
         build_fmus(fmu_dir, aircraft=aircraft, backend="native", platforms="host", log=log,
-                   thresholds=None if spec in OPTIONAL_SPECS else thresholds)
-    if spec in OPTIONAL_SPECS and (thresholds_path is not None or not os.path.isfile(
-            os.path.join(fmu_dir, spec.file_name))):
+                   thresholds=None if extra else thresholds)
+    if extra and (thresholds_path is not None or not os.path.isfile(os.path.join(fmu_dir, spec.file_name))):
         build_fmus(fmu_dir, aircraft=aircraft, backend="native", platforms="host", log=log, only=[spec.key],
                    thresholds=thresholds)
 

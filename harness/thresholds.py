@@ -322,26 +322,37 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
             log.write(f"thresholds: residual.{c}: threshold {chosen[c]['threshold']:.6g}, window "
                       f"{chosen[c]['window']:g} s\n")
     if evaluation is not None:
-        evaluate(doc, out_path, evaluation_path, work_dir, workers, log)
+        evaluate(doc, out_path, evaluation_path, work_dir, workers, log, reuse=fmu_dir)
     return doc
 
 
-def build_bank_fmus(fmu_dir, aircraft, bank, thresholds_path, log):
+def build_bank_fmus(fmu_dir, aircraft, bank, thresholds_path, log, reuse=None):
     """The native FMUs (this machine's binaries) of ``fmus build`` into ``fmu_dir``, and the bank's FDI FMU when
     the default build has none (the projection bank's, ``--only fdi_lon_bank``), with ``thresholds_path`` as
     the bank's alarm defaults (None: the committed ones). A folder with a build manifest is kept as it is
-    when no thresholds file is given (the design runs read the residuals, not the alarms)."""
+    when no thresholds file is given (the design runs read the residuals, not the alarms). ``reuse``: a folder
+    this function filled without a thresholds file (the design's): when the bank's FMU is not in the default
+    build, the default FMUs are copied from it (they are what the build would make) and only the bank's FMU
+    is built."""
+    import shutil
     from fmus.build import build_fmus
     from fmus.components import FMU_SPECS, OPTIONAL_SPECS, default_specs
     from harness.closed_loop import FDI_KEYS
     key = FDI_KEYS[bank]
     spec = next(s for s in FMU_SPECS + OPTIONAL_SPECS if s.harness_key == key)
     extra = spec not in default_specs(aircraft)
-    have = os.path.isfile(os.path.join(fmu_dir, "build_manifest.json"))
     thresholds = None if thresholds_path is None else [thresholds_path]
-    if thresholds_path is not None or not have:
-        # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
-        # took longer than the campaign)
+    copied = False
+    if extra and reuse and os.path.isfile(os.path.join(reuse, "build_manifest.json")) and \
+            os.path.abspath(reuse) != os.path.abspath(fmu_dir):
+        if os.path.isdir(fmu_dir):
+            shutil.rmtree(fmu_dir)
+        shutil.copytree(reuse, fmu_dir)
+        copied = True
+    have = os.path.isfile(os.path.join(fmu_dir, "build_manifest.json"))
+    # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig took
+    # longer than the campaign)
+    if not copied and (thresholds_path is not None or not have):
         build_fmus(fmu_dir, aircraft=aircraft, backend="native", platforms="host", log=log,
                    thresholds=None if extra else thresholds)
     if extra and (thresholds_path is not None or not os.path.isfile(os.path.join(fmu_dir, spec.file_name))):
@@ -349,12 +360,13 @@ def build_bank_fmus(fmu_dir, aircraft, bank, thresholds_path, log):
                    thresholds=thresholds)
 
 
-def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log):
+def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, reuse=None):
     """Build the native FMUs with the thresholds file and run the evaluation campaign on them; writes
-    ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics."""
+    ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics. ``reuse``: the design's
+    FMU folder (:func:`build_bank_fmus`)."""
     from harness.campaign import run_campaign
     fmu_dir = os.path.join(work_dir, "fmus")
-    build_bank_fmus(fmu_dir, doc["aircraft"], doc["bank"], thresholds_path, log)
+    build_bank_fmus(fmu_dir, doc["aircraft"], doc["bank"], thresholds_path, log, reuse=reuse)
     out = os.path.join(work_dir, "evaluation")
     stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=False, log=log)
     text = evaluation_table(stats, doc, bound_check(out, doc))

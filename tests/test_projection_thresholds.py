@@ -132,3 +132,35 @@ def test_evaluate_only_refuses_a_campaign_of_another_bank(tmp_path):
     assert len(lines) == 1 and ("--evaluation: fdi.bank: the evaluation campaign flies the projection bank; the "
                                 "thresholds are for the longitudinal bank") in lines[0], proc.stderr
     assert not (tmp_path / "w").exists()
+
+
+@pytest.mark.parametrize("aircraft", ["faser", "b747"])
+@pytest.mark.parametrize("profile", ["default", "calm"])
+def test_committed_projection_thresholds_are_what_their_design_campaign_gives(aircraft, profile):
+    """Each committed thresholds file of the projection bank records the design campaign it came from: its
+    sha256, base seed and every run seed, the fault-free hours recomputed from the campaign (>= 3.0 h) and the
+    Poisson bound -ln(0.05) / H <= 1 per hour; each channel's value is the candidate table's at its window (no
+    value set by hand); its seeds are disjoint from its held-out evaluation campaign's."""
+    from design.fdi.alarm import load_thresholds
+    from fmus.components import threshold_profile_path
+    from harness.campaign_file import load_campaign
+    from harness.thresholds import check_disjoint, fault_free_hours, run_seeds
+    path = threshold_profile_path(profile, aircraft, "projection")
+    doc = load_thresholds(path, aircraft=aircraft, bank="projection", channels=["elevator", "thrust"])
+    prov = doc["provenance"]
+    kind = "projection_calm" if profile == "calm" else "projection"
+    assert prov["campaign"] == f"harness/campaigns/thresholds_{aircraft}_{kind}_design.toml"
+    campaign_path = os.path.join(REPO, prov["campaign"])
+    assert prov["campaign_sha256"] == hashlib.sha256(open(campaign_path, "rb").read()).hexdigest()
+    design = load_campaign(campaign_path)
+    assert prov["seeds"] == run_seeds(design) and prov["base_seed"] == design.base_seed
+    assert prov["fault_free_hours"] == pytest.approx(fault_free_hours(design), rel=1e-12) >= 3.0
+    assert prov["design_false_alarms"] == 0
+    assert prov["upper_bound_per_hour"] == pytest.approx(-math.log(0.05) / prov["fault_free_hours"], rel=1e-9) <= 1.0
+    for c, e in doc["channels"].items():
+        row = [r for r in prov["candidates"][c] if r["window_s"] == e["window"]]
+        assert len(row) == 1 and row[0]["threshold"] == e["threshold"], c
+        # the threshold is the largest fault-free rms of the design runs over the turbulence levels
+        assert e["threshold"] == max(row[0]["fault_free_peak_by_turbulence"].values()), c
+    evaluation = load_campaign(os.path.join(CAMPAIGNS, f"thresholds_{aircraft}_{kind}_evaluation.toml"))
+    check_disjoint(design, evaluation)

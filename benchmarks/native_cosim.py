@@ -2,6 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python benchmarks/native_cosim.py [--scenario harness/scenarios/default.toml]
         [--native-fmus build/fmus_native] [--fmus build/fmus] [--repeat 5] [--no-python-control]
+        [--fdi-bank longitudinal|full|projection]
 
 Prints, side by side, for the scenario (default: the library's default fault scenario, 120 s at 100 Hz):
 
@@ -152,12 +153,31 @@ def main(argv=None):
     p.add_argument("--fmus", default=os.path.join(REPO, "build", "fmus"), help="pythonfmu FMUs")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--no-python-control", action="store_true")
+    p.add_argument("--fdi-bank", choices=("longitudinal", "full", "projection"), default=None,
+                   help="fly this FDI bank (the scenario's [fdi] bank; default: the scenario's); projection: "
+                        "FdiLonBankFmu is built into the folders when missing")
     args = p.parse_args(argv)
     sc = load_scenario(args.scenario)
+    if args.fdi_bank is not None:
+        import tomllib
+        from harness.scenario import parse_scenario
+        with open(args.scenario, "rb") as fh:
+            raw = tomllib.load(fh)
+        raw.setdefault("fdi", {})["bank"] = args.fdi_bank
+        sc = parse_scenario(raw, sc.name)
     repeat = max(1, args.repeat)
     ensure_fmus(args.native_fmus, "native")
     ensure_fmus(args.native3_fmus, "native", fmi_version=3)
     ensure_fmus(args.fmus, "pythonfmu")
+    if sc.fdi_bank == "projection":
+        from fmus.build import build_fmus
+        for folder, kwargs in ((args.native_fmus, {"backend": "native", "platforms": "host"}),
+                               (args.native3_fmus, {"backend": "native", "platforms": "host", "fmi_version": 3}),
+                               (args.fmus, {})):
+            if not os.path.isfile(os.path.join(folder, "FdiLonBankFmu.fmu")):
+                print(f"building FdiLonBankFmu into {folder}")
+                build_fmus(folder, only=["fdi_lon_bank"], log=None, **kwargs)
+    print(f"FDI bank: {sc.fdi_bank}")
     print(f"scenario {sc.name}: {sc.stop_time:g} s at {1 / sc.step_size:g} Hz ({sc.n_steps} communication steps)")
     rows = []
     s_c, cols_c, data_c = harness_run(sc, args.native_fmus, repeat)

@@ -227,7 +227,7 @@ OPTIONAL_SPECS = (
 #: "projection", the longitudinal projection bank with air data, where it meets more of issue 24's targets on
 #: its held-out campaign than the observer bank (docs/fdi-evaluation-projection.md); its FMU FdiLonBankFmu
 #: is then part of the aircraft's default build (:func:`default_specs`), with its thresholds file.
-DEFAULT_LON_BANK = {"faser": "longitudinal", "b747": "longitudinal"}
+DEFAULT_LON_BANK = {"faser": "longitudinal", "b747": "projection"}
 
 
 def default_lon_bank(aircraft="faser"):

@@ -104,7 +104,7 @@ def test_fmu_loop_matches_the_python_loop_and_isolates_both_faults(fmu_dir, tmp_
                       "magnitude": 0.5},
                      {"channel": "thrust", "kind": "loss_of_effectiveness", "start": 32.0, "stop": 42.0,
                       "magnitude": 0.4}],
-           "fdi": {"thresholds": {"elevator": 0.00174, "thrust": 8217.0}}}
+           "fdi": {"bank": "longitudinal", "thresholds": {"elevator": 0.00174, "thrust": 8217.0}}}   # the observer
     sc = parse_scenario(raw, "b747_match")
     summary = run_scenario(sc, str(tmp_path), fmu_dir=fmu_dir, progress=False)
     assert summary["status"] == "completed" and not summary["false_alarms"]

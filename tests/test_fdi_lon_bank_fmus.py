@@ -68,9 +68,18 @@ def test_native_equals_pythonfmu_on_both_fmi_versions(aircraft, tmp_path):
         < 0.5 * size, np.mean(col[f"residual.{channel}"][late])
 
 
-def test_default_build_is_unchanged_and_the_bank_is_named_only():
-    """``fmus build`` without --only builds the default set (no FdiLonBankFmu); the spec is found by key."""
-    from fmus.components import FMU_SPECS, OPTIONAL_SPECS, spec_by_key
+def test_the_default_build_has_the_bank_where_it_is_the_default_longitudinal_bank():
+    """``fmus build`` without --only builds FdiLonBankFmu for an aircraft whose default longitudinal bank is the
+    projection bank (the 747: a scenario naming no bank flies it; an observer scenario names "longitudinal"),
+    and not for FASER (the observer bank stays its default); the spec is found by key."""
+    from fmus.components import DEFAULT_LON_BANK, FMU_SPECS, OPTIONAL_SPECS, spec_by_key
+    from harness.scenario import parse_scenario
     assert "fdi_lon_bank" not in {s.key for s in FMU_SPECS}
     assert spec_by_key("fdi_lon_bank") is OPTIONAL_SPECS[0]
-    assert not os.path.isfile(os.path.join(built_native_fmus(2), "FdiLonBankFmu.fmu"))
+    for aircraft, trim in (("faser", {"speed": 25.0, "altitude": 100.0}), ("b747", {"speed": 241.0, "altitude": 7000.0})):
+        raw = {"aircraft": aircraft, "stop_time": 1.0, "step_size": 0.01, "trim": trim}
+        assert parse_scenario(raw, "x").fdi_bank == DEFAULT_LON_BANK[aircraft]
+        has = os.path.isfile(os.path.join(built_native_fmus(2, aircraft), "FdiLonBankFmu.fmu"))
+        assert has == (DEFAULT_LON_BANK[aircraft] == "projection"), aircraft
+        assert os.path.isfile(os.path.join(built_native_fmus(2, aircraft), "FdiFilterBankFmu.fmu"))
+    assert DEFAULT_LON_BANK["b747"] == "projection"

@@ -154,9 +154,10 @@ def test_committed_projection_thresholds_are_what_their_design_campaign_gives(ai
     assert prov["campaign_sha256"] == hashlib.sha256(open(campaign_path, "rb").read()).hexdigest()
     design = load_campaign(campaign_path)
     assert prov["seeds"] == run_seeds(design) and prov["base_seed"] == design.base_seed
-    assert prov["fault_free_hours"] == pytest.approx(fault_free_hours(design), rel=1e-12) >= 3.0
-    assert prov["design_false_alarms"] == 0
-    assert prov["upper_bound_per_hour"] == pytest.approx(-math.log(0.05) / prov["fault_free_hours"], rel=1e-9) <= 1.0
+    assert prov["fault_free_hours"] == pytest.approx(fault_free_hours(design), rel=1e-12)
+    assert prov["fault_free_hours"] >= 3.0 and prov["design_false_alarms"] == 0
+    assert prov["upper_bound_per_hour"] == pytest.approx(-math.log(0.05) / prov["fault_free_hours"], rel=1e-9)
+    assert prov["upper_bound_per_hour"] <= 1.0
     for c, e in doc["channels"].items():
         row = [r for r in prov["candidates"][c] if r["window_s"] == e["window"]]
         assert len(row) == 1 and row[0]["threshold"] == e["threshold"], c

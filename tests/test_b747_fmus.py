@@ -27,9 +27,10 @@ def _variables(path):
 def test_build_carries_the_747s_channels_and_skips_the_gain_scheduled_regulator(fmu_dir):
     manifest = json.load(open(os.path.join(fmu_dir, "build_manifest.json")))
     assert manifest["aircraft"] == "b747"
-    # the aircraft-independent environment and sensors FMUs are built for every aircraft
+    # the aircraft-independent environment and sensors FMUs are built for every aircraft; the projection bank with
+    # air data (fdi_lon_bank) is the 747's default FDI bank, the observer bank is built too
     assert sorted(manifest["fmus"]) == ["aircraft", "environment", "fault_injector", "fdi_filter_bank",
-                                        "hinf_controller", "sensors"]
+                                        "fdi_lon_bank", "hinf_controller", "sensors"]
     assert "rudder" in manifest["skipped"]["gain_scheduled_controller"]
     plane = _variables(os.path.join(fmu_dir, "AircraftFmu.fmu"))
     for name in ("stabilizer_cmd", "upper_rudder_cmd", "lower_rudder_cmd", "fault.stabilizer.effectiveness",

@@ -33,12 +33,12 @@ Format (SI units; every key is checked, an unknown one is an error)::
     stop = 70.0                    # s, > start (optional: never)
     magnitude = 0.5                # LOE: fraction lost in [0, 1]; bias/additive: rad or N; not for stuck
     [fdi]                          # optional
-    bank = "longitudinal"          # optional: "longitudinal" (elevator and thrust; the default without
-                                   # heading or roll commands) or "full" (all seven channels in the groups
-                                   # Proposition 4 can isolate; the default, and the only choice, with a
-                                   # heading or roll command) or "projection" (the longitudinal projection
-                                   # bank with air data, when its FMU is in the folder: fmus build --only
-                                   # fdi_lon_bank)
+    bank = "longitudinal"          # optional: "longitudinal" (the observer bank of elevator and thrust) or
+                                   # "projection" (the longitudinal projection bank with air data) -- without
+                                   # heading or roll commands the default is the aircraft's
+                                   # (fmus.components.DEFAULT_LON_BANK: FASER longitudinal, the 747 projection)
+                                   # -- or "full" (all seven channels in the groups Proposition 4 can isolate;
+                                   # the default, and the only choice, with a heading or roll command)
     thresholds = {elevator = 0.01} # per-residual alarm thresholds overriding the filter file's, or the name
                                    # of a thresholds profile ("calm": fmus/thresholds/calm/) or a thresholds
                                    # file's path (python -m harness thresholds), thresholds and windows

@@ -164,7 +164,8 @@ def cmd_thresholds(args):
             raise ValueError("--evaluate-only: give the thresholds file and --evaluation EVAL.toml, no design "
                              "campaign and no -o")
         from harness.thresholds import evaluate_file
-        evaluate_file(args.evaluate_only, args.evaluation, work, workers=args.workers)
+        evaluate_file(args.evaluate_only, args.evaluation, work, workers=args.workers, artifacts_dir=args.artifacts,
+                      progress=args.progress, runs=args.runs)
         print(f"wrote {os.path.join(work, 'evaluation.md')}, evaluation.png and the campaign in "
               f"{os.path.join(work, 'evaluation')}")
         return 0
@@ -302,6 +303,11 @@ def build_parser():
     p.add_argument("--work", type=output_dir, default=os.path.join("build", "thresholds"),
                    help="work folder (default build/thresholds)")
     p.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--artifacts", type=output_dir, default=None,
+                   help="with --evaluate-only: design artifacts folder of the FMU build (default build/design)")
+    p.add_argument("--progress", action="store_true", help="with --evaluate-only: the campaign's progress bar")
+    p.add_argument("--runs", type=positive_int, default=None,
+                   help="with --evaluate-only: the evaluation campaign's first RUNS runs only (default: all)")
     p.set_defaults(func=cmd_thresholds)
     return parser
 

@@ -318,18 +318,25 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     return doc
 
 
-def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log):
+def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir=None, progress=False,
+             runs=None):
     """Build the native FMUs with the thresholds file and run the evaluation campaign on them; writes
-    ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics."""
+    ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics.
+
+    ``artifacts_dir``: the design artifacts folder of the FMU build (None: ``fmus build``'s default,
+    build/design); ``progress``: the campaign's progress bar on stderr; ``runs``: the first ``runs`` runs of the
+    campaign only (None: all; the same seeds, so a later run with more resumes the folder)."""
     from fmus.build import build_fmus
+    from fmus.components import DEFAULT_ARTIFACTS_DIR
     from harness.campaign import run_campaign
     fmu_dir = os.path.join(work_dir, "fmus")
     # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
     # took longer than the campaign)
-    build_fmus(fmu_dir, aircraft=doc["aircraft"], backend="native", thresholds=[thresholds_path], platforms="host",
-               log=log)
+    build_fmus(fmu_dir, artifacts_dir=artifacts_dir or DEFAULT_ARTIFACTS_DIR, aircraft=doc["aircraft"],
+               backend="native", thresholds=[thresholds_path], platforms="host", log=log)
     out = os.path.join(work_dir, "evaluation")
-    stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=False, log=log)
+    stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=progress, log=log,
+                         runs=runs)
     text = evaluation_table(stats, doc, bound_check(out, doc))
     with open(os.path.join(work_dir, "evaluation.md"), "w") as fh:
         fh.write(text)
@@ -339,12 +346,14 @@ def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log):
     return stats
 
 
-def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys.stderr):
+def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys.stderr, artifacts_dir=None,
+                  progress=False, runs=None):
     """Evaluate a committed thresholds file on a held-out campaign without designing anything
     (``python -m harness thresholds --evaluate-only FILE --evaluation EVAL.toml --work DIR``): the checks of
     the design command (the file is a valid thresholds file of the campaign's aircraft, the campaign sets no
     thresholds, its base seed and run seeds are disjoint from the design's recorded in the file's
-    provenance), then :func:`evaluate`. Returns the campaign statistics.
+    provenance), then :func:`evaluate` (``artifacts_dir``, ``progress``, ``runs``: as there). Returns the campaign
+    statistics.
 
     Raises CampaignError (one line) naming what is wrong.
     """
@@ -364,7 +373,7 @@ def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys
     if shared:
         raise CampaignError(f"--evaluation: {len(shared)} run seed(s) shared with the design campaign of "
                             f"{os.path.basename(thresholds_path)} (e.g. {min(shared)}); choose another base_seed")
-    return evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log)
+    return evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir, progress, runs)
 
 
 def rewrite_evaluation(work_dir, thresholds_path):

@@ -133,18 +133,24 @@ def test_issue_findings_are_computed(report):
     assert all(v["single-reference"] < v["shin"] for v in tracking.values())
 
 
-def test_the_747_detection_row_without_its_campaigns_is_not_attempted_with_the_commands(report):
-    """The report's build directory holds no held-out campaign: no stale number, the commands that make them."""
-    rec = {c["key"]: c for c in report["record"]["claims"]}["szaszi.detection-b747"]
+@pytest.mark.parametrize("key, profile, campaigns", [
+    ("szaszi.detection-b747", "b747", (("thresholds_b747_calm_evaluation.toml", "thresholds/b747_calm"),
+                                       ("heldout_b747_paper_manoeuvre.toml", "heldout/b747_calm_paper"))),
+    ("szaszi.detection", "faser", (("thresholds_faser_calm_evaluation.toml", "thresholds/faser_calm_committed"),
+                                   ("heldout_faser_paper_manoeuvre.toml", "heldout/faser_calm_paper")))])
+def test_a_detection_row_without_its_campaigns_is_not_attempted_with_the_commands(report, key, profile, campaigns):
+    """The quick report's build directories hold no held-out campaign and the quick size does not run them:
+    no stale number, the commands that make them, the reason naming the size."""
+    rec = {c["key"]: c for c in report["record"]["claims"]}[key]
     assert rec["status"] == "not attempted" and rec["value"] == "-"
-    assert [m["command"] for m in rec["numbers"]["missing"]] == [
-        "python -m harness thresholds --evaluate-only fmus/thresholds/calm/b747_longitudinal.json --evaluation "
-        f"harness/campaigns/{c} --work build/{w}" for c, w in (("thresholds_b747_calm_evaluation.toml",
-                                                                 "thresholds/b747_calm"),
-                                                                ("heldout_b747_paper_manoeuvre.toml",
-                                                                 "heldout/b747_calm_paper"))]
-    assert all(os.path.isfile(os.path.join(ROOT, m["command"].split()[i])) for m in rec["numbers"]["missing"]
+    missing = rec["numbers"]["missing"]
+    assert [m["command"] for m in missing] == [
+        f"python -m harness thresholds --evaluate-only fmus/thresholds/calm/{profile}_longitudinal.json --evaluation "
+        f"harness/campaigns/{c} --work build/{w}" for c, w in campaigns]
+    assert all("quick report size does not run" in m["reason"] for m in missing)
+    assert all(os.path.isfile(os.path.join(ROOT, m["command"].split()[i])) for m in missing
                for i in (5, 7))          # the thresholds file and the campaign file it names exist
+    assert not os.path.exists(os.path.join(report["out"], "build", "heldout"))     # nothing run
 
 
 def test_a_status_follows_the_artifact_not_the_text(report):

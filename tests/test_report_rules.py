@@ -296,14 +296,55 @@ def test_transient_rule_measures_the_model_difference_beyond_the_sampling_error(
     assert judge_transients({"start": sampling, "stop": sampling})[0] == "refuted"
 
 
-def test_detection_rule_uses_the_held_out_manoeuvre():
-    from design.report.szaszi import judge_detection
-    run = {"all_detected": True, "all_isolated": True, "false_alarms": False, "delays_s": {}}
-    quiet, noisy = {"alarmed": []}, {"alarmed": ["r_thrust"]}
-    assert judge_detection({"lpv": run, "nl": run, "held-out": quiet})[0] == "reproduced"
-    assert judge_detection({"lpv": run, "nl": run, "held-out": noisy})[0] == "different setup"
-    missed = dict(run, all_detected=False)
-    assert judge_detection({"lpv": missed, "held-out": noisy})[0] == "refuted"
+def _experiment(tmp_path, spike=0.0, leak=0.0, late=False):
+    """A constructed fdi-sim summary (CSV files as the experiment writes them): an elevator fault on [20, 40) s
+    whose residual jumps to 3 x the threshold (at 30 s instead when ``late``: still within the window), the
+    thrust residual ``leak`` x its threshold while it acts, and a fault-free spike of ``spike`` x threshold
+    at 50 s in the held-out manoeuvre."""
+    import numpy as np
+    t = np.round(np.arange(0.0, 60.0 + 1e-9, 0.01), 10)
+    acting = (t >= (30.0 if late else 20.0)) & (t < 40.0)
+    files = []
+
+    def write(plant, scen, re, rt):
+        p = tmp_path / f"fdi_{plant}_{scen}.csv"
+        p.write_text("t_s,r_elevator,r_thrust\n" + "\n".join(f"{float(a)!r},{float(b)!r},{float(c)!r}" for a, b, c in zip(t, re, rt)))
+        files.append(str(p))
+    zero = np.zeros_like(t)
+    for plant in ("lpv", "nonlinear"):
+        write(plant, "x", 0.003 * acting, leak * 0.5 * ((t >= 20.0) & (t < 40.0)))
+        write(plant, "x_fault_free", zero, zero)
+    write("nonlinear", "x_validation", 0.001 * spike * (t == 50.0), zero)
+    return {"scenario": {"name": "x", "faults": [{"channel": "elevator", "kind": "bias", "start_s": 20.0,
+                                                 "stop_s": 40.0, "magnitude": 0.003}]},
+            "validation_scenario": {"name": "x_validation"}, "files": files}
+
+
+def test_experiment_cases_judge_the_runs_with_a_designed_profile(tmp_path):
+    """The experiment's runs judged with a profile's thresholds (elevator 0.001 rad, thrust 0.5 N, window 0):
+    counts and delays from constructed residuals; every status of the FASER detection rule is reached."""
+    from design.report.szaszi import experiment_cases, judge_detection_held_out
+    doc = {"channels": {"elevator": {"threshold": 0.001, "window": 0.0}, "thrust": {"threshold": 0.5,
+                                                                                   "window": 0.0}}}
+    good = experiment_cases(_experiment(tmp_path), doc, grace=5.0)
+    f = good["nonlinear plant, faults"]
+    assert (f["faults"], f["detected"], f["isolated"], f["false_alarms"]) == (1, 1, 1, 0)
+    assert f["delays_s"]["elevator"] == pytest.approx(0.0, abs=1e-9)
+    assert good["nonlinear plant, held-out manoeuvre"]["false_alarms"] == 0
+    late = experiment_cases(_experiment(tmp_path, late=True), doc, grace=5.0)["lpv plant, faults"]
+    assert late["delays_s"]["elevator"] == pytest.approx(10.0, abs=1e-6)
+    spiked = experiment_cases(_experiment(tmp_path, spike=2.0), doc, grace=5.0)
+    assert spiked["nonlinear plant, held-out manoeuvre"]["false_alarms"] == 1
+    assert spiked["nonlinear plant, held-out manoeuvre"]["peak_over_threshold"]["elevator"] == pytest.approx(2.0)
+    leaky = experiment_cases(_experiment(tmp_path, leak=2.0), doc, grace=5.0)
+    assert leaky["lpv plant, faults"]["isolated"] == 0 and leaky["lpv plant, faults"]["detected"] == 1
+    campaign = _held_out_summary(_good_rows())
+    assert judge_detection_held_out({"c": campaign}, runs=good)[0] == "reproduced"
+    assert judge_detection_held_out({"c": campaign}, runs=spiked)[0] == "different setup"
+    bad = _held_out_summary([_campaign_row(0, "elevator", "loss_of_effectiveness", detected=False)])
+    assert judge_detection_held_out({"c": bad}, runs={k: leaky[k] for k in ("lpv plant, faults",
+                                                                           "nonlinear plant, faults")})[0] == "refuted"
+    assert judge_detection_held_out({}, missing=[("c", "no result", "cmd")], runs=good)[0] == "not attempted"
 
 
 def test_separation_on_the_747_designed_for_real(b747_design):

@@ -1,8 +1,12 @@
-"""The 747's fault detection judged on held-out FMU campaigns: the campaign results the report reads.
+"""Fault detection judged on held-out FMU campaigns: the campaign results the report reads, and runs.
 
-The report never runs these campaigns (tens of minutes each on 2 cores): it reads the campaign folder a
-named command writes and checks that the result belongs to what is committed, else the claim is "not
-attempted" with the command that makes it (never a stale number). A result is **current** when
+A thresholds profile (``fmus/thresholds/calm/<aircraft>_longitudinal.json``) designed on its design campaign is
+judged on campaigns that designed nothing (:data:`B747_HELD_OUT`, :data:`FASER_HELD_OUT`). The report looks
+for a **current** result of each, first in its own build directory, then in the one it reuses from
+(``--build-dir``); at the full size it runs a missing or stale one itself into its own build directory
+(:func:`make_held_out`, the command below in a subprocess, with its progress bar), at the quick size it
+does not (the claim is "not attempted" with the command that makes it; never a stale number). A result is
+current when
 
 * ``WORK/evaluation/statistics.json`` and ``campaign.json`` exist and every run of the campaign completed;
 * the campaign recorded in ``campaign.json`` is the committed campaign file (the parsed TOML, key by key);
@@ -11,22 +15,30 @@ attempted" with the command that makes it (never a stale number). A result is **
 
 What this does not see: a change of the FMUs' code since the campaign ran (rerun the command after one).
 
-The command (``python -m harness``, the layer above ``design``; only its files are read here)::
+The command (``python -m harness``, the layer above ``design``: run as a subprocess, never imported)::
 
     python -m harness thresholds --evaluate-only PROFILE --evaluation CAMPAIGN --work build/WORK
 
 (:func:`harness.thresholds.evaluate_file`: the campaign's seeds are checked disjoint from the design seeds
-the thresholds file records).
+the thresholds file records). The report adds ``--artifacts OUTPUT/build/heldout/design`` (the FMU build's
+design artifacts, so that nothing is written outside the report's folder) and ``--progress``.
 """
 import hashlib
 import json
 import os
+import shutil
+import subprocess
+import sys
+import time
 import tomllib
 from dataclasses import dataclass
 
 from design.report.workspace import ROOT
 
 CALM_PROFILE = os.path.join("fmus", "thresholds", "calm", "b747_longitudinal.json")
+FASER_CALM_PROFILE = os.path.join("fmus", "thresholds", "calm", "faser_longitudinal.json")
+#: The FMU build's design artifacts of the held-out campaigns the report runs, under its build directory.
+ARTIFACTS_WORK = os.path.join("heldout", "design")
 
 
 @dataclass(frozen=True)
@@ -39,17 +51,29 @@ class HeldOut:
     profile : str, the thresholds file (relative to the repository)
     campaign : str, the campaign file (relative to the repository)
     work : str, the work folder of the command, relative to the build directory
+    runs : int or None, the campaign's first ``runs`` runs are what the report runs and needs (a result of
+        more runs of the same campaign, e.g. all of them made by hand, is read as well); None: every run
     """
     label: str
     profile: str
     campaign: str
     work: str
+    runs: int = None
 
     def command(self):
+        """The command a user runs (relative paths, from the repository root)."""
         return (f"python -m harness thresholds --evaluate-only {self.profile} --evaluation {self.campaign} "
-                f"--work {os.path.join('build', self.work)}")
+                f"--work {os.path.join('build', self.work)}" + (f" --runs {self.runs}" if self.runs else ""))
+
+    def argv(self, build_dir, root=ROOT, workers=2):
+        """``python -m harness`` arguments that write the result under ``build_dir`` only (absolute paths)."""
+        return ["thresholds", "--evaluate-only", os.path.join(root, self.profile),
+                "--evaluation", os.path.join(root, self.campaign), "--work", os.path.join(build_dir, self.work),
+                "--artifacts", os.path.join(build_dir, ARTIFACTS_WORK), "--workers", str(workers), "--progress"] + \
+            (["--runs", str(self.runs)] if self.runs else [])
 
 
+#: The 747's calm profile: its held-out evaluation campaign and the paper's manoeuvre.
 B747_HELD_OUT = (
     HeldOut("calm profile, held-out evaluation campaign (the design campaign's manoeuvre, other seeds)",
             CALM_PROFILE, os.path.join("harness", "campaigns", "thresholds_b747_calm_evaluation.toml"),
@@ -57,6 +81,15 @@ B747_HELD_OUT = (
     HeldOut("calm profile, the paper's manoeuvre (no threshold came from it)",
             CALM_PROFILE, os.path.join("harness", "campaigns", "heldout_b747_paper_manoeuvre.toml"),
             os.path.join("heldout", "b747_calm_paper")),
+)
+#: FASER's calm profile: its held-out evaluation campaign and the paper's manoeuvre flown by FASER.
+FASER_HELD_OUT = (
+    HeldOut("calm profile, held-out evaluation campaign (the design campaign's manoeuvre, other seeds)",
+            FASER_CALM_PROFILE, os.path.join("harness", "campaigns", "thresholds_faser_calm_evaluation.toml"),
+            os.path.join("thresholds", "faser_calm_committed")),
+    HeldOut("calm profile, the paper's manoeuvre (no threshold came from it)",
+            FASER_CALM_PROFILE, os.path.join("harness", "campaigns", "heldout_faser_paper_manoeuvre.toml"),
+            os.path.join("heldout", "faser_calm_paper")),
 )
 
 
@@ -91,11 +124,88 @@ def read_held_out(h, build_dir, root=ROOT):
                if isinstance(e, dict) and "alarm_thresholds" in e]
     if not shipped or any(s != _sha256(os.path.join(root, h.profile)) for s in shipped):
         return None, f"the result in {folder} was made with FMUs that do not carry {h.profile} as it is now"
-    runs = campaign.get("runs")
-    if stats.get("runs") != runs or stats.get("completed") != runs:
-        return None, (f"the result in {folder} is incomplete: {stats.get('completed')} of {runs} runs "
+    runs = min(h.runs or campaign.get("runs"), campaign.get("runs"))
+    done = stats.get("completed")
+    if not isinstance(done, int) or done < runs or stats.get("runs") != done:
+        return None, (f"the result in {folder} is incomplete: {done} of {runs} runs "
                       "completed (run the command again to resume)")
     return stats, None
+
+
+def find_held_out(h, build_dirs, root=ROOT):
+    """(statistics, folder, None) of the first current result of ``h`` among ``build_dirs``, else
+    (None, None, the first folder's reason)."""
+    first = None
+    for d in build_dirs:
+        stats, reason = read_held_out(h, d, root)
+        if stats is not None:
+            return stats, os.path.join(d, h.work), None
+        first = first or reason
+    return None, None, first
+
+
+def make_held_out(h, build_dir, log_path, progress=True, root=ROOT):
+    """Run the held-out campaign ``h`` into ``build_dir/h.work`` (a subprocess, ``python -m harness``; its
+    progress on stderr when ``progress``, its output in ``log_path``), after removing a result there that is
+    not current and cannot be resumed. Returns (statistics or None, reason or None, seconds)."""
+    folder = os.path.join(build_dir, h.work)
+    stats, reason = read_held_out(h, build_dir, root)
+    if stats is not None:
+        return stats, None, 0.0
+    if os.path.isdir(folder) and "incomplete" not in reason:      # another campaign or thresholds file
+        shutil.rmtree(folder)
+    argv = h.argv(build_dir, root)
+    if progress:
+        sys.stderr.write(f"\nreport: running the held-out campaign {os.path.basename(h.campaign)}: "
+                         f"python -m harness {' '.join(argv)}\n")
+        sys.stderr.flush()
+    env = dict(os.environ)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.setdefault("MPLBACKEND", "Agg")
+    os.makedirs(os.path.dirname(log_path), exist_ok=True)
+    start = time.perf_counter()
+    with open(log_path, "w") as log:
+        proc = subprocess.run([sys.executable, "-m", "harness"] + argv, cwd=build_dir, env=env, stdout=log,
+                              stderr=None if progress else subprocess.PIPE, text=True)
+    seconds = time.perf_counter() - start
+    stats, reason = read_held_out(h, build_dir, root)
+    if stats is None and proc.returncode != 0:
+        err = (proc.stderr or "").strip().splitlines()
+        reason = f"python -m harness thresholds exited {proc.returncode}" + (f": {err[-1]}" if err else "")
+    return stats, reason, seconds
+
+
+#: The report sizes that run a missing held-out campaign (the quick size only reads current results).
+RUN_SIZES = ("full",)
+
+
+def held_out_result(ws, h):
+    """The held-out result of ``h`` for the report run ``ws`` (:class:`design.report.workspace.Workspace`),
+    once per run: a current one in its build directory or in the reuse directory, else (at the sizes of
+    :data:`RUN_SIZES`) the campaign run into its build directory, logged with the artifacts.
+
+    Returns
+    -------
+    (statistics dict or None, folder read or None, reason or None)
+    """
+    def compute():
+        stats, folder, reason = find_held_out(h, [ws.build_dir, ws.reuse_dir])
+        if stats is not None or ws.size_name not in RUN_SIZES:
+            if stats is None:
+                reason += f"; the {ws.size_name} report size does not run the held-out campaigns (the full one does)"
+            return stats, folder, reason
+        os.makedirs(ws.build_dir, exist_ok=True)
+        name = "heldout_" + os.path.basename(h.work)
+        stats, reason, seconds = make_held_out(h, ws.build_dir, os.path.join(ws.report_dir, "logs", name + ".log"),
+                                               ws.progress)
+        entry = {"name": name, "path": os.path.join(ws.build_dir, h.work), "seconds": seconds,
+                 "action": "made" if stats is not None else "failed",
+                 "command": "python -m harness " + " ".join(h.argv(ws.build_dir))}
+        if reason:
+            entry["error"] = reason
+        ws.log.append(entry)
+        return stats, (os.path.join(ws.build_dir, h.work) if stats is not None else None), reason
+    return ws.memo(("held_out", h.work), compute)
 
 
 def summarize(stats):

@@ -176,55 +176,159 @@ def _bank(ws, s, sim):
         return json.load(fh)
 
 
-def detection_cases(s):
-    """Per case of the experiment: the fault runs (LPV and nonlinear plant) and the held-out manoeuvre.
+def _profile(path, aircraft):
+    """A committed thresholds profile (checked) and the grace of the design campaign it records (s)."""
+    import tomllib
+    from design.fdi.alarm import load_thresholds
+    doc = load_thresholds(os.path.join(ROOT, path), aircraft=aircraft)
+    with open(os.path.join(ROOT, doc["provenance"]["campaign"]), "rb") as fh:
+        grace = float(tomllib.load(fh).get("fdi", {}).get("grace", 10.0))
+    return doc, grace
+
+
+def experiment_cases(s, doc, grace):
+    """The closed-loop experiment's runs judged with a designed thresholds profile's alarm test.
+
+    Per run of the fdi-sim experiment ``s`` (LPV and nonlinear plant with faults; both fault-free runs of the
+    manoeuvre, and the nonlinear plant's fault-free run of the held-out manoeuvre, the square wave 1.4 x
+    larger and its period 0.8 x, another speed step), the alarm of each residual is the profile's: the
+    windowed rms of r (:func:`design.fdi.alarm.rms_series`, the FMUs' statistic; |r| at window 0) above the
+    profile's threshold, judged by :func:`design.fdi.detection.detection_metrics` (the harness's definitions)
+    with ``grace`` (s). No threshold comes from these runs.
 
     Returns
     -------
-    dict case -> dict: for a fault run all_detected, all_isolated, false_alarms, delays_s; for the held-out
-    fault-free run of another manoeuvre (``validation_scenario``: the square wave 1.4 x larger, its period
-    0.8 x, another speed step; no threshold comes from it) the residuals that alarmed
+    dict case -> {"faults": n, "detected": n, "isolated": n, "false_alarms": n, "delays_s": {channel: s},
+    "peak_over_threshold": {residual: peak statistic outside its excused times / threshold}}
     """
+    from types import SimpleNamespace
+    from design.fdi.alarm import rms_series
+    from design.fdi.detection import detection_metrics, excused_mask
+    name = s["scenario"]["name"]
+    faults = [SimpleNamespace(channel=f["channel"], kind=f["kind"], start=float(f["start_s"]),
+                              stop=math.inf if f["stop_s"] is None else float(f["stop_s"]),
+                              magnitude=f.get("magnitude")) for f in s["scenario"]["faults"]]
+    chans = doc["channels"]
+    runs = [("lpv plant, faults", "lpv", name, faults), ("nonlinear plant, faults", "nonlinear", name, faults),
+            ("lpv plant, fault-free", "lpv", f"{name}_fault_free", []),
+            ("nonlinear plant, fault-free", "nonlinear", f"{name}_fault_free", []),
+            ("nonlinear plant, held-out manoeuvre", "nonlinear", s["validation_scenario"]["name"], [])]
     out = {}
-    for run in s["runs"]:
-        if "detection" in run:
-            det = run["detection"]
-            out[f"{run['plant']} plant, faults"] = {
-                "all_detected": det["all_detected"], "all_isolated": det["all_isolated"],
-                "false_alarms": det["false_alarms"], "delays_s": {f["channel"]: f["delay_s"] for f in det["faults"]}}
-        elif run["scenario"].endswith("_validation"):
-            out[f"{run['plant']} plant, held-out manoeuvre"] = {
-                "alarmed": sorted(k for k, v in run["alarms"].items() if v)}
+    for label, plant, scen, fl in runs:
+        d = _csv_of(s, plant, scen, ("t_s",) + tuple(f"r_{c}" for c in chans))
+        t = d["t_s"]
+        step = float(np.median(np.diff(t)))
+        stat = {c: rms_series(d[f"r_{c}"], step, float(e.get("window", 0.0))) for c, e in chans.items()}
+        alarms = {c: stat[c] > float(e["threshold"]) for c, e in chans.items()}
+        monitors = {c: (c,) for c in chans}
+        per, false, _ = detection_metrics(t, fl, alarms, grace, monitors)
+        peaks = {}
+        for c, e in chans.items():
+            free = ~excused_mask(t, fl, c, grace, (c,))
+            peaks[c] = float(stat[c][free].max() / float(e["threshold"])) if free.any() else None
+        out[label] = {"faults": len(per), "detected": sum(bool(f["detected"]) for f in per),
+                      "isolated": sum(bool(f["isolated"]) for f in per), "false_alarms": len(false),
+                      "delays_s": {f["channel"]: f["detection_delay_s"] for f in per},
+                      "peak_over_threshold": peaks}
     return out
 
 
-def judge_detection(cases):
-    holds = {k: (not v["alarmed"]) if "alarmed" in v else
-             (v["all_detected"] and v["all_isolated"] and not v["false_alarms"]) for k, v in cases.items()}
-    return by_cases(holds), holds
+def experiment_holds(v):
+    """One experiment run judged: no false alarm, every fault detected and isolated."""
+    return bool(v["false_alarms"] == 0 and v["detected"] == v["faults"] and v["isolated"] == v["faults"])
+
+
+def judge_detection_held_out(summaries, missing=(), runs=None):
+    """Status of a detection claim over held-out campaigns (:mod:`design.report.heldout`) and, optionally,
+    the experiment's runs judged with the same designed thresholds (:func:`experiment_cases`).
+
+    ``summaries``: {case: :func:`design.report.heldout.summarize` dict}; ``missing``: [(case, reason,
+    command)] of the campaigns without a current result; ``runs``: {case: :func:`experiment_cases` entry}.
+    Any missing gives "not attempted" (a partial judgement would hide the missing case); else by case
+    (:func:`design.report.heldout.holds`, :func:`experiment_holds`)."""
+    from design.report.heldout import holds as case_holds
+    if missing:
+        return "not attempted", {}
+    h = {k: case_holds(v) for k, v in summaries.items()}
+    h.update({k: experiment_holds(v) for k, v in (runs or {}).items()})
+    return by_cases(h), h
+
+
+def _campaign_text(k, v):
+    ub = v["false_alarm_upper_95"]
+    return (f"{k}: {v['runs']} runs, {v['flight_hours']:.2f} h, false alarms {v['false_alarms']}"
+            + (f" (95 % upper bound {ub:.2g}/h)" if ub is not None else "")
+            + f", losses of effectiveness detected {v['loss_detected']} of {v['loss_runs']}, all faults detected "
+              f"{v['detected']} of {v['fault_runs']}, isolated {v['isolated']} of {v['detected']} detected")
+
+
+def _experiment_text(k, v):
+    peaks = ", ".join(f"{c} {p:.2g}" for c, p in v["peak_over_threshold"].items() if p is not None)
+    if not v["faults"]:
+        return f"{k}: false alarms {v['false_alarms']} (peak statistic / threshold {peaks})"
+    return (f"{k}: detected {v['detected']} of {v['faults']}, isolated {v['isolated']}, false alarms "
+            f"{v['false_alarms']}, delays " + ", ".join(f"{c} {d:.2f} s" if d is not None else f"{c} -"
+                                                       for c, d in v["delays_s"].items()))
+
+
+_JUDGED = ("in each campaign: no false alarm, every loss of effectiveness (the paper's fault kind) detected, "
+           "every detected fault isolated (biases and stuck surfaces shown, not judged: biases below the "
+           "profile's detectability bound are missed by design, a surface stuck where the command holds it "
+           "leaves nothing to see)")
+
+
+def _held_out_outcome(ws, held_out, rule, note, runs=None, figures=()):
+    """Outcome of a detection claim judged on the held-out campaigns ``held_out`` (run by the report at the
+    full size when missing, :func:`design.report.heldout.held_out_result`) and the experiment cases ``runs``."""
+    from design.report.heldout import held_out_result, summarize
+    summaries, missing, read = {}, [], {}
+    for h in held_out:
+        stats, folder, reason = held_out_result(ws, h)
+        if stats is None:
+            missing.append((h.label, reason, h.command()))
+        else:
+            summaries[h.label] = summarize(stats)
+            read[h.label] = folder
+    status, holds = judge_detection_held_out(summaries, missing, runs)
+    commands = [h.command() for h in held_out]
+    if missing:
+        return Outcome("not attempted", "-", rule,
+                       note="No current result of: " + "; ".join(f"{c} ({r}); make it with: {cmd}"
+                                                                  for c, r, cmd in missing) + ". " + note,
+                       numbers={"missing": [{"case": c, "reason": r, "command": cmd} for c, r, cmd in missing],
+                                "cases": summaries, "runs": runs or {}})
+    value = "; ".join([_campaign_text(k, v) for k, v in summaries.items()]
+                      + [_experiment_text(k, v) for k, v in (runs or {}).items()])
+    return Outcome(status, value, rule, list(figures),
+                   note=note + " Campaign folders read: " + "; ".join(f"{k}: {f}" for k, f in read.items())
+                        + ". Commands that make them: " + "; ".join(commands) + ".",
+                   numbers={"cases": summaries, "runs": runs or {}, "holds": holds, "commands": commands,
+                            "folders": read})
 
 
 def check_detection(ws, sim="fdi_sim"):
+    """szaszi.detection on FASER: the calm profile's held-out campaigns and the experiment's runs, judged with
+    the calm profile's designed thresholds (not the experiment's own)."""
+    from design.report.heldout import FASER_CALM_PROFILE, FASER_HELD_OUT
     s = ws.artifact(sim)
-    cases = detection_cases(s)
-    status, holds = judge_detection(cases)
+    doc, grace = _profile(FASER_CALM_PROFILE, "faser")
+    runs = experiment_cases(s, doc, grace)
     name = s["scenario"]["name"]
-
-    def text(k, v):
-        if "alarmed" in v:
-            return f"{k}: alarms {', '.join(v['alarmed']) or 'none'}"
-        return (f"{k}: detected {v['all_detected']}, isolated {v['all_isolated']}, false alarms {v['false_alarms']}, "
-                "delays " + ", ".join(f"{c} {d:.2f} s" for c, d in v["delays_s"].items()))
-    return Outcome(status, "; ".join(text(k, v) for k, v in cases.items()),
-                   "in each fault run every fault detected and isolated with no false alarm, and no alarm at all in "
-                   "the fault-free run of a held-out manoeuvre the thresholds were not taken from (thresholds 2 x the "
-                   "fault-free nonlinear peak of the experiment's own manoeuvre, or half the residual of a 10 % loss "
-                   "at trim)" + BY_CASES_RULE,
-                   [_figure(ws, s, f"lpv_{name}"), _figure(ws, s, f"nonlinear_{name}")],
-                   note=f"Scenario '{name}' on {_AIRCRAFT[sim]} (fdi-sim) and its held-out manoeuvre "
-                        f"'{s['validation_scenario']['name']}'. The harness's FMU campaigns (issue 24) judge the "
-                        "detector over many manoeuvres, turbulence and model error.",
-                   numbers={"cases": cases, "holds": holds})
+    thr = ", ".join(f"{c} {e['threshold']:.3g} (window {e.get('window', 0.0):g} s)" for c, e in doc["channels"].items())
+    rule = (f"thresholds: {FASER_CALM_PROFILE} ({thr}; designed by python -m harness thresholds on "
+            f"{doc['provenance'].get('campaign')}, whose runs are in none of the cases); runs: its FMU campaigns "
+            "that designed nothing, the held-out evaluation campaign (the design manoeuvre, other seeds) and a "
+            "campaign on the paper's manoeuvre (heldout_faser_paper_manoeuvre.toml: the square wave 25-100 s of "
+            f"50 s period and the 3 m/s step, which no design campaign flies), {_JUDGED}; and the fdi-sim "
+            f"experiment '{name}' with the profile's alarm test (grace {grace:g} s): on the LPV and the nonlinear "
+            "plant every fault detected and isolated, no false alarm, and no alarm in the fault-free runs and "
+            "the held-out manoeuvre" + BY_CASES_RULE
+            + "; not attempted when a campaign has no current result (the full report runs them itself, the "
+              "quick one does not)")
+    note = (f"Scenario '{name}' on FASER (fdi-sim). The experiment's own thresholds (2 x its fault-free peak, "
+            "taken from the same manoeuvre) are not used for this row.")
+    return _held_out_outcome(ws, FASER_HELD_OUT, rule, note, runs,
+                             [_figure(ws, s, f"lpv_{name}"), _figure(ws, s, f"nonlinear_{name}")])
 
 
 def check_exact_estimate(ws, sim="fdi_sim"):
@@ -359,56 +463,18 @@ def check_transients_b747(ws):
                  "holds": holds})
 
 
-def judge_detection_held_out(summaries, missing=()):
-    """Status of the 747 detection claim over the held-out campaigns (:mod:`design.report.heldout`).
-
-    ``summaries``: {case: :func:`design.report.heldout.summarize` dict}; ``missing``: [(case, reason,
-    command)] of the campaigns without a current result. Any missing gives "not attempted" (a partial
-    judgement would hide the missing case); else by case (:func:`design.report.heldout.holds`)."""
-    from design.report.heldout import holds as case_holds
-    if missing:
-        return "not attempted", {}
-    h = {k: case_holds(v) for k, v in summaries.items()}
-    return by_cases(h), h
-
-
 def check_detection_b747(ws):
-    from design.report.heldout import B747_HELD_OUT, read_held_out, summarize
-    summaries, missing = {}, []
-    for h in B747_HELD_OUT:
-        stats, reason = read_held_out(h, ws.reuse_dir)
-        if stats is None:
-            missing.append((h.label, reason, h.command()))
-        else:
-            summaries[h.label] = summarize(stats)
-    status, holds = judge_detection_held_out(summaries, missing)
+    """szaszi.detection-b747: the 747's calm profile on its held-out campaigns."""
+    from design.report.heldout import B747_HELD_OUT
     rule = ("runs: the FMU campaigns of the calm thresholds profile (fmus/thresholds/calm/b747_longitudinal.json, "
             "designed on thresholds_b747_calm_design.toml) that designed nothing: its held-out evaluation campaign "
             "(other seeds) and a campaign on the paper's manoeuvre (a 0.05 rad climb 25-100 s and a 10 m/s step, "
-            "which no design campaign flies); in each: no false alarm, every loss of effectiveness (the paper's "
-            "fault kind) detected, every detected fault isolated (biases and stuck surfaces shown, not judged: "
-            "biases below the profile's detectability bound are missed by design)" + BY_CASES_RULE
-            + "; not attempted when a campaign has no current result (the report reads them, it does not run them)")
-    if missing:
-        return Outcome("not attempted", "-", rule,
-                       note="No current result of: " + "; ".join(f"{c} ({r}); make it with: {cmd}"
-                                                                  for c, r, cmd in missing),
-                       numbers={"missing": [{"case": c, "reason": r, "command": cmd} for c, r, cmd in missing],
-                                "cases": summaries})
-
-    def text(k, v):
-        ub = v["false_alarm_upper_95"]
-        return (f"{k}: {v['runs']} runs, {v['flight_hours']:.2f} h, false alarms {v['false_alarms']}"
-                + (f" (95 % upper bound {ub:.2g}/h)" if ub is not None else "")
-                + f", losses of effectiveness detected {v['loss_detected']} of {v['loss_runs']}, all faults detected "
-                  f"{v['detected']} of {v['fault_runs']}, isolated {v['isolated']} of {v['detected']} detected")
-    return Outcome(status, "; ".join(text(k, v) for k, v in summaries.items()), rule,
-                   note="Commands (each writes the campaign folder the report reads): "
-                        + "; ".join(h.command() for h in B747_HELD_OUT)
-                        + ". The fdi-sim experiment's own thresholds (taken from the same manoeuvre's fault-free run) "
-                          "are no longer used for this row; docs/fdi-evaluation.md gives the full tables.",
-                   numbers={"cases": summaries, "holds": holds,
-                            "commands": [h.command() for h in B747_HELD_OUT]})
+            f"which no design campaign flies); {_JUDGED}" + BY_CASES_RULE
+            + "; not attempted when a campaign has no current result (the full report runs them itself, the quick "
+              "one does not)")
+    note = ("The fdi-sim experiment's own thresholds (taken from the same manoeuvre's fault-free run) are not used "
+            "for this row; docs/fdi-evaluation.md gives the full tables.")
+    return _held_out_outcome(ws, B747_HELD_OUT, rule, note)
 
 
 def _holding(holds):

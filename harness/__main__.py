@@ -165,7 +165,7 @@ def cmd_thresholds(args):
                              "campaign and no -o")
         from harness.thresholds import evaluate_file
         evaluate_file(args.evaluate_only, args.evaluation, work, workers=args.workers, artifacts_dir=args.artifacts,
-                      progress=args.progress, runs=args.runs)
+                      progress=args.progress)
         print(f"wrote {os.path.join(work, 'evaluation.md')}, evaluation.png and the campaign in "
               f"{os.path.join(work, 'evaluation')}")
         return 0
@@ -306,8 +306,6 @@ def build_parser():
     p.add_argument("--artifacts", type=output_dir, default=None,
                    help="with --evaluate-only: design artifacts folder of the FMU build (default build/design)")
     p.add_argument("--progress", action="store_true", help="with --evaluate-only: the campaign's progress bar")
-    p.add_argument("--runs", type=positive_int, default=None,
-                   help="with --evaluate-only: the evaluation campaign's first RUNS runs only (default: all)")
     p.set_defaults(func=cmd_thresholds)
     return parser
 

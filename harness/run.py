@@ -250,6 +250,16 @@ def _native_build(fmu_dir):
     return manifest
 
 
+def scenario_fmu_keys(scenario):
+    """The ``fmus build`` keys (:data:`fmus.components.FMU_SPECS` and the optional specs) of the FMUs a
+    scenario runs: the aircraft, the fault injector, its controllers, the environment and sensors it uses, its
+    FDI bank (what :func:`locate_fmus` looks for)."""
+    keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
+    keys += ["lateral"] if scenario.lateral_controller else []
+    keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
+    return [SPEC_KEY[k] for k in keys + [fdi_key(scenario)]]
+
+
 def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built).
 

@@ -22,8 +22,8 @@ design step may not import what it runs). One call does the whole chain, determi
 5. **Thresholds file** ``-o FILE``: the chosen (threshold, window) per residual with the provenance
    (campaign file and sha256, base seed, runs, seeds, flight hours, fault-free hours, the bound, the
    per-window table); ``python -m fmus build --thresholds FILE`` ships it as the FMU defaults.
-6. **Evaluation** (``--evaluation EVAL.toml``): the native FMUs are built with the file into
-   ``--work DIR/fmus`` and the evaluation campaign runs on them (:func:`harness.campaign.run_campaign`,
+6. **Evaluation** (``--evaluation EVAL.toml``): the native FMUs the campaign's runs use are built with the
+   file into ``--work DIR/fmus`` and the evaluation campaign runs on them (:func:`harness.campaign.run_campaign`,
    the FMUs' default alarm parameters, their ``alarm.*`` outputs); ``DIR/evaluation.md`` is the table
    (false alarms per flight hour with the 95 % interval; detection and isolation probabilities and
    delay quantiles per fault kind, channel and turbulence level) and ``DIR/evaluation.png`` its plot.
@@ -318,25 +318,26 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     return doc
 
 
-def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir=None, progress=False,
-             runs=None):
+def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir=None, progress=False):
     """Build the native FMUs with the thresholds file and run the evaluation campaign on them; writes
     ``work_dir/evaluation.md`` and ``evaluation.png``; returns the campaign statistics.
 
     ``artifacts_dir``: the design artifacts folder of the FMU build (None: ``fmus build``'s default,
-    build/design); ``progress``: the campaign's progress bar on stderr; ``runs``: the first ``runs`` runs of the
-    campaign only (None: all; the same seeds, so a later run with more resumes the folder)."""
+    build/design); ``progress``: the campaign's progress bar on stderr."""
     from fmus.build import build_fmus
     from fmus.components import DEFAULT_ARTIFACTS_DIR
     from harness.campaign import run_campaign
     fmu_dir = os.path.join(work_dir, "fmus")
     # this machine's binaries only: the FMUs run the campaign here (cross-compiling every platform with zig
     # took longer than the campaign)
-    build_fmus(fmu_dir, artifacts_dir=artifacts_dir or DEFAULT_ARTIFACTS_DIR, aircraft=doc["aircraft"],
+    # the FMUs the campaign's runs use, no others (designing and compiling the rest took longer than the runs)
+    from harness.run import scenario_fmu_keys
+    campaign = load_campaign(evaluation_path)
+    only = sorted({k for i in range(campaign.runs) for k in scenario_fmu_keys(campaign.scenario(i)[0])})
+    build_fmus(fmu_dir, artifacts_dir=artifacts_dir or DEFAULT_ARTIFACTS_DIR, only=only, aircraft=doc["aircraft"],
                backend="native", thresholds=[thresholds_path], platforms="host", log=log)
     out = os.path.join(work_dir, "evaluation")
-    stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=progress, log=log,
-                         runs=runs)
+    stats = run_campaign(evaluation_path, out, workers=workers, fmu_dir=fmu_dir, progress=progress, log=log)
     text = evaluation_table(stats, doc, bound_check(out, doc))
     with open(os.path.join(work_dir, "evaluation.md"), "w") as fh:
         fh.write(text)
@@ -347,12 +348,12 @@ def evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, arti
 
 
 def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys.stderr, artifacts_dir=None,
-                  progress=False, runs=None):
+                  progress=False):
     """Evaluate a committed thresholds file on a held-out campaign without designing anything
     (``python -m harness thresholds --evaluate-only FILE --evaluation EVAL.toml --work DIR``): the checks of
     the design command (the file is a valid thresholds file of the campaign's aircraft, the campaign sets no
     thresholds, its base seed and run seeds are disjoint from the design's recorded in the file's
-    provenance), then :func:`evaluate` (``artifacts_dir``, ``progress``, ``runs``: as there). Returns the campaign
+    provenance), then :func:`evaluate` (``artifacts_dir``, ``progress``: as there). Returns the campaign
     statistics.
 
     Raises CampaignError (one line) naming what is wrong.
@@ -373,7 +374,7 @@ def evaluate_file(thresholds_path, evaluation_path, work_dir, workers=2, log=sys
     if shared:
         raise CampaignError(f"--evaluation: {len(shared)} run seed(s) shared with the design campaign of "
                             f"{os.path.basename(thresholds_path)} (e.g. {min(shared)}); choose another base_seed")
-    return evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir, progress, runs)
+    return evaluate(doc, thresholds_path, evaluation_path, work_dir, workers, log, artifacts_dir, progress)
 
 
 def rewrite_evaluation(work_dir, thresholds_path):

@@ -1,6 +1,7 @@
 """Why a stuck surface goes unseen: the stuck value minus the command over the fault window, per stuck run.
 
     python scripts/stuck_surfaces.py CAMPAIGN.toml --fmus WORK/fmus [--runs 1 16] [--plot build/stuck.png]
+        [--json build/stuck.json]
 
 A stuck actuator freezes where it is at the onset (models/faults.py); the fault the residual estimates is the
 difference between what the actuator does and what it is commanded, so while the command holds still (a
@@ -10,7 +11,8 @@ campaign ran: ``WORK/fmus`` of ``python -m harness thresholds --evaluate-only``,
 profile as their alarm defaults) and one line printed: onset and duration (s), the command's range over the
 fault window, max |stuck value - command| over the window (rad, N) and over the FMU's residual threshold,
 the peak of the FMU's alarm statistic (``alarm_rms``) over [onset, stop + grace) over the threshold, and
-whether the FMU detected it. ``--plot``: (stuck value - command) / threshold against the time since onset.
+whether the FMU detected it. ``--plot``: (stuck value - command) / threshold against the time since onset;
+``--json``: the rows (the reproduction report's szaszi.detection rows read it, design/report/heldout.py).
 Long work shows progress (one line per run on stderr). Bad input: a one-line error, exit 2.
 """
 import argparse
@@ -72,6 +74,7 @@ def main(argv=None):
     p.add_argument("--fmus", required=True, help="the FMU folder the campaign ran (WORK/fmus)")
     p.add_argument("--runs", type=int, nargs="+", default=None, help="run ids (default: every stuck run)")
     p.add_argument("--plot", default=None, help="PNG of (stuck value - command) / threshold over the window")
+    p.add_argument("--json", default=None, help="write the rows as JSON (a list of objects)")
     args = p.parse_args(argv)
     from harness.campaign_file import CampaignError, load_campaign
     try:
@@ -98,6 +101,12 @@ def main(argv=None):
         print(f"| {r['run']} | {r['channel']} | {r['onset_s']:.1f} | {r['duration_s']:.1f} | {r['command_range']:.3g} | "
               f"{r['max_offset']:.3g} | {r['offset_over_threshold']:.2f} | {r['peak_statistic_over_threshold']:.2f} | "
               f"{det} |")
+    if args.json:
+        import json
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json, "w") as fh:
+            json.dump({"campaign": campaign.name, "fmus": os.path.abspath(args.fmus), "rows": rows}, fh, indent=1)
+        print(f"wrote {args.json}")
     if args.plot:
         import matplotlib
         matplotlib.use("Agg")

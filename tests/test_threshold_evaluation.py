@@ -240,6 +240,21 @@ def test_a_full_bank_campaign_reads_the_full_banks_residuals():
     assert design.scenario(0)[0].fdi_bank == "full"
 
 
+def test_the_evaluation_builds_the_fmus_its_campaign_runs():
+    """scenario_fmu_keys (what --evaluate-only builds) is what locate_fmus finds for the runs in a folder of
+    every FMU, for the longitudinal and the full bank's campaigns."""
+    from harness.campaign_file import load_campaign
+    from harness.run import SPEC_KEY, locate_fmus, scenario_fmu_keys
+    folder = built_native_fmus(2)
+    for name in ("thresholds_faser_calm_evaluation.toml", "heldout_faser_paper_manoeuvre.toml",
+                 "thresholds_faser_full_evaluation.toml"):
+        campaign = load_campaign(os.path.join(REPO, "harness", "campaigns", name))
+        for i in range(3):
+            scenario = campaign.scenario(i)[0]
+            found = locate_fmus(scenario, folder, build_missing=False, log=None)
+            assert sorted(scenario_fmu_keys(scenario)) == sorted(SPEC_KEY[k] for k in found), (name, i)
+
+
 def test_every_profile_design_campaign_has_its_own_seeds():
     """The seeds of each design campaign differ from every evaluation campaign's (and the other designs')."""
     from harness.campaign_file import load_campaign

@@ -51,26 +51,22 @@ class HeldOut:
     profile : str, the thresholds file (relative to the repository)
     campaign : str, the campaign file (relative to the repository)
     work : str, the work folder of the command, relative to the build directory
-    runs : int or None, the campaign's first ``runs`` runs are what the report runs and needs (a result of
-        more runs of the same campaign, e.g. all of them made by hand, is read as well); None: every run
     """
     label: str
     profile: str
     campaign: str
     work: str
-    runs: int = None
 
     def command(self):
         """The command a user runs (relative paths, from the repository root)."""
         return (f"python -m harness thresholds --evaluate-only {self.profile} --evaluation {self.campaign} "
-                f"--work {os.path.join('build', self.work)}" + (f" --runs {self.runs}" if self.runs else ""))
+                f"--work {os.path.join('build', self.work)}")
 
     def argv(self, build_dir, root=ROOT, workers=2):
         """``python -m harness`` arguments that write the result under ``build_dir`` only (absolute paths)."""
         return ["thresholds", "--evaluate-only", os.path.join(root, self.profile),
                 "--evaluation", os.path.join(root, self.campaign), "--work", os.path.join(build_dir, self.work),
-                "--artifacts", os.path.join(build_dir, ARTIFACTS_WORK), "--workers", str(workers), "--progress"] + \
-            (["--runs", str(self.runs)] if self.runs else [])
+                "--artifacts", os.path.join(build_dir, ARTIFACTS_WORK), "--workers", str(workers), "--progress"]
 
 
 #: The 747's calm profile: its held-out evaluation campaign and the paper's manoeuvre.
@@ -124,10 +120,9 @@ def read_held_out(h, build_dir, root=ROOT):
                if isinstance(e, dict) and "alarm_thresholds" in e]
     if not shipped or any(s != _sha256(os.path.join(root, h.profile)) for s in shipped):
         return None, f"the result in {folder} was made with FMUs that do not carry {h.profile} as it is now"
-    runs = min(h.runs or campaign.get("runs"), campaign.get("runs"))
-    done = stats.get("completed")
-    if not isinstance(done, int) or done < runs or stats.get("runs") != done:
-        return None, (f"the result in {folder} is incomplete: {done} of {runs} runs "
+    runs = campaign.get("runs")
+    if stats.get("runs") != runs or stats.get("completed") != runs:
+        return None, (f"the result in {folder} is incomplete: {stats.get('completed')} of {runs} runs "
                       "completed (run the command again to resume)")
     return stats, None
 
@@ -206,6 +201,48 @@ def held_out_result(ws, h):
         ws.log.append(entry)
         return stats, (os.path.join(ws.build_dir, h.work) if stats is not None else None), reason
     return ws.memo(("held_out", h.work), compute)
+
+
+STUCK_SCRIPT = os.path.join("scripts", "stuck_surfaces.py")
+
+
+def stuck_table(ws, h, folder):
+    """The stuck-fault runs of held-out campaign ``h`` replayed on the FMUs its result in ``folder`` ran
+    (``scripts/stuck_surfaces.py``, a subprocess of the harness layer): max |stuck value - command| over the
+    fault window against the threshold. Made once into ``BUILD/heldout/stuck/<work>.json`` at the sizes of
+    :data:`RUN_SIZES` (read at any size when there and newer than the result); None otherwise.
+
+    Returns
+    -------
+    {"rows": list of dict (run, channel, onset_s, duration_s, stuck, command_range, max_offset, threshold,
+    offset_over_threshold, peak_statistic_over_threshold, detected, delay_s), "figure": the plot of
+    (stuck value - command) / threshold copied beside the report (or None)}, or None
+    """
+    def compute():
+        out = os.path.join(ws.build_dir, "heldout", "stuck", os.path.basename(h.work) + ".json")
+        stats_path = os.path.join(folder, "evaluation", "statistics.json")
+        fresh = os.path.isfile(out) and os.path.getmtime(out) >= os.path.getmtime(stats_path)
+        if not fresh and ws.size_name in RUN_SIZES:
+            env = dict(os.environ)
+            env["PYTHONPATH"] = ROOT + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+            env.setdefault("MPLBACKEND", "Agg")
+            os.makedirs(os.path.dirname(out), exist_ok=True)
+            argv = [os.path.join(ROOT, STUCK_SCRIPT), os.path.join(ROOT, h.campaign), "--fmus",
+                    os.path.join(folder, "fmus"), "--json", out, "--plot", out[:-len(".json")] + ".png"]
+            start = time.perf_counter()
+            with open(os.path.join(ws.report_dir, "logs", f"stuck_{os.path.basename(h.work)}.log"), "w") as log:
+                proc = subprocess.run([sys.executable] + argv, cwd=ws.build_dir, env=env, stdout=log,
+                                      stderr=None if ws.progress else subprocess.DEVNULL)
+            ws.log.append({"name": f"stuck_{os.path.basename(h.work)}", "path": out,
+                           "action": "made" if proc.returncode == 0 else "failed",
+                           "seconds": time.perf_counter() - start, "command": "python " + " ".join(argv)})
+            fresh = proc.returncode == 0 and os.path.isfile(out)
+        if not fresh:
+            return None
+        with open(out) as fh:
+            rows = json.load(fh)["rows"]
+        return {"rows": rows, "figure": ws.figure(out[:-len(".json")] + ".png", prefix="stuck_")}
+    return ws.memo(("stuck", h.work), compute)
 
 
 def summarize(stats):

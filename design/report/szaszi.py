@@ -277,11 +277,35 @@ _JUDGED = ("in each campaign: no false alarm, every loss of effectiveness (the p
            "leaves nothing to see)")
 
 
+def stuck_note(tables):
+    """One sentence per campaign on its stuck-fault runs (:func:`design.report.heldout.stuck_table` rows)."""
+    out = []
+    for label, table in tables.items():
+        rows = (table or {}).get("rows")
+        if not rows:
+            continue
+        seen = [r for r in rows if r["detected"]]
+        missed = [r for r in rows if not r["detected"]]
+        part = "; ".join(f"run {r['run']} {r['channel']} from {r['onset_s']:.0f} s: {r['offset_over_threshold']:.2f}"
+                         + (" (detected)" if r["detected"] else " (missed)") for r in rows)
+        out.append(f"{label}: {len(missed)} of {len(rows)} stuck surfaces missed; max |stuck value - command| over "
+                   f"the fault window / threshold: {part}"
+                   + (f" (the missed ones at most {max(r['offset_over_threshold'] for r in missed):.2f}, the "
+                      f"detected at least {min(r['offset_over_threshold'] for r in seen):.2f})" if missed and seen
+                      else ""))
+    if not out:
+        return ""
+    return (" A stuck surface freezes where it is at the onset: the fault the residual reads is the stuck value "
+            "minus the command, so one stuck at its trim while the command holds still (steady flight after the "
+            "manoeuvre) is invisible until the command moves. " + ". ".join(out)
+            + " (scripts/stuck_surfaces.py replays the runs on the campaign's FMUs).")
+
+
 def _held_out_outcome(ws, held_out, rule, note, runs=None, figures=()):
     """Outcome of a detection claim judged on the held-out campaigns ``held_out`` (run by the report at the
     full size when missing, :func:`design.report.heldout.held_out_result`) and the experiment cases ``runs``."""
-    from design.report.heldout import held_out_result, summarize
-    summaries, missing, read = {}, [], {}
+    from design.report.heldout import held_out_result, stuck_table, summarize
+    summaries, missing, read, stuck = {}, [], {}, {}
     for h in held_out:
         stats, folder, reason = held_out_result(ws, h)
         if stats is None:
@@ -289,6 +313,7 @@ def _held_out_outcome(ws, held_out, rule, note, runs=None, figures=()):
         else:
             summaries[h.label] = summarize(stats)
             read[h.label] = folder
+            stuck[h.label] = stuck_table(ws, h, folder)
     status, holds = judge_detection_held_out(summaries, missing, runs)
     commands = [h.command() for h in held_out]
     if missing:
@@ -299,11 +324,13 @@ def _held_out_outcome(ws, held_out, rule, note, runs=None, figures=()):
                                 "cases": summaries, "runs": runs or {}})
     value = "; ".join([_campaign_text(k, v) for k, v in summaries.items()]
                       + [_experiment_text(k, v) for k, v in (runs or {}).items()])
-    return Outcome(status, value, rule, list(figures),
-                   note=note + " Campaign folders read: " + "; ".join(f"{k}: {f}" for k, f in read.items())
+    figures = list(figures) + [t["figure"] for t in stuck.values() if t and t.get("figure")]
+    return Outcome(status, value, rule, figures,
+                   note=note + stuck_note(stuck) + " Campaign folders read: "
+                        + "; ".join(f"{k}: {f}" for k, f in read.items())
                         + ". Commands that make them: " + "; ".join(commands) + ".",
                    numbers={"cases": summaries, "runs": runs or {}, "holds": holds, "commands": commands,
-                            "folders": read})
+                            "folders": read, "stuck": stuck})
 
 
 def check_detection(ws, sim="fdi_sim"):

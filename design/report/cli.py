@@ -31,7 +31,12 @@ def make_report(output, build_dir="build", size="full", force=False, progress=Tr
     start = time.perf_counter()
     claims = all_claims()
     ws = Workspace(build_dir, output, size=size, force=force, progress=progress)
+    from design.report.heldout import B747_HELD_OUT, FASER_HELD_OUT, start_held_out
+    held_out = start_held_out(ws, FASER_HELD_OUT + B747_HELD_OUT)    # beside the design commands (full size)
     ws.ensure(sorted({n for c in claims for n in c.needs}))
+    if held_out is not None:
+        from design.report.heldout import wait_held_out
+        wait_held_out(held_out, os.path.join(output, "logs"), sys.stderr if progress else None)
     rows = {p: [] for p in PAPERS}
     with ProgressBar(len(claims), "report checks", stream=sys.stderr if progress else None) as bar:
         for c in claims:

@@ -141,8 +141,9 @@ def find_held_out(h, build_dirs, root=ROOT):
 
 def make_held_out(h, build_dir, log_path, progress=True, root=ROOT):
     """Run the held-out campaign ``h`` into ``build_dir/h.work`` (a subprocess, ``python -m harness``; its
-    progress on stderr when ``progress``, its output in ``log_path``), after removing a result there that is
-    not current and cannot be resumed. Returns (statistics or None, reason or None, seconds)."""
+    output in ``log_path``, its progress bar on stderr when ``progress`` is True, in the log too when it is
+    "log"), after removing a result there that is not current and cannot be resumed. Returns (statistics or
+    None, reason or None, seconds)."""
     folder = os.path.join(build_dir, h.work)
     stats, reason = read_held_out(h, build_dir, root)
     if stats is not None:
@@ -151,8 +152,9 @@ def make_held_out(h, build_dir, log_path, progress=True, root=ROOT):
         shutil.rmtree(folder)
     argv = h.argv(build_dir, root)
     if progress:
-        sys.stderr.write(f"\nreport: running the held-out campaign {os.path.basename(h.campaign)}: "
-                         f"python -m harness {' '.join(argv)}\n")
+        sys.stderr.write(f"\nreport: running the held-out campaign {os.path.basename(h.campaign)}"
+                         + (f" (progress in {log_path})" if progress == "log" else "")
+                         + f": python -m harness {' '.join(argv)}\n")
         sys.stderr.flush()
     env = dict(os.environ)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
@@ -161,8 +163,15 @@ def make_held_out(h, build_dir, log_path, progress=True, root=ROOT):
     start = time.perf_counter()
     with open(log_path, "w") as log:
         proc = subprocess.run([sys.executable, "-m", "harness"] + argv, cwd=build_dir, env=env, stdout=log,
-                              stderr=None if progress else subprocess.PIPE, text=True)
+                              stderr=log if progress == "log" else None if progress else subprocess.PIPE, text=True)
     seconds = time.perf_counter() - start
+    if progress:
+        sys.stderr.write(f"\nreport: held-out campaign {os.path.basename(h.campaign)} "
+                         f"{'done' if proc.returncode == 0 else 'failed'} in {seconds:.0f} s\n")
+        sys.stderr.flush()
+    if proc.returncode != 0 and progress == "log":
+        with open(log_path) as fh:
+            proc.stderr = fh.read()
     stats, reason = read_held_out(h, build_dir, root)
     if stats is None and proc.returncode != 0:
         err = (proc.stderr or "").strip().splitlines()
@@ -192,7 +201,7 @@ def held_out_result(ws, h):
         os.makedirs(ws.build_dir, exist_ok=True)
         name = "heldout_" + os.path.basename(h.work)
         stats, reason, seconds = make_held_out(h, ws.build_dir, os.path.join(ws.report_dir, "logs", name + ".log"),
-                                               ws.progress)
+                                               getattr(ws, "held_out_progress", ws.progress))
         entry = {"name": name, "path": os.path.join(ws.build_dir, h.work), "seconds": seconds,
                  "action": "made" if stats is not None else "failed",
                  "command": "python -m harness " + " ".join(h.argv(ws.build_dir))}
@@ -201,6 +210,48 @@ def held_out_result(ws, h):
         ws.log.append(entry)
         return stats, (os.path.join(ws.build_dir, h.work) if stats is not None else None), reason
     return ws.memo(("held_out", h.work), compute)
+
+
+def start_held_out(ws, cases):
+    """At the sizes of :data:`RUN_SIZES`, make the results of the held-out campaigns ``cases`` (and their
+    stuck-fault tables) in a background thread, so that they run beside the report's design commands (which
+    run one after another on one core); returns the thread (join it before the checks) or None. Their progress
+    bars go to their logs (``OUTPUT/logs/heldout_*.log``), one line on stderr when each starts and ends."""
+    if ws.size_name not in RUN_SIZES:
+        return None
+    import threading
+
+    def work():
+        ws.held_out_progress = "log" if ws.progress else False
+        try:
+            for h in cases:
+                stats, folder, _ = held_out_result(ws, h)
+                if stats is not None:
+                    stuck_table(ws, h, folder)
+        finally:
+            ws.held_out_progress = ws.progress
+    thread = threading.Thread(target=work, name="held-out campaigns", daemon=True)
+    thread.start()
+    return thread
+
+
+def wait_held_out(thread, logs_dir, stream, every_s=15.0):
+    """Join the thread of :func:`start_held_out`; meanwhile, every ``every_s`` s, the last progress line of
+    the newest held-out log (the campaign's progress bar) on ``stream`` (None: silent)."""
+    if stream is not None and thread.is_alive():
+        stream.write(f"\nreport: waiting for the held-out campaigns (logs in {logs_dir})\n")
+    while thread.is_alive():
+        thread.join(every_s)
+        if stream is None or not thread.is_alive():
+            continue
+        logs = [os.path.join(logs_dir, f) for f in os.listdir(logs_dir) if f.startswith(("heldout_", "stuck_"))]
+        if logs:
+            newest = max(logs, key=os.path.getmtime)
+            with open(newest, errors="replace") as fh:
+                lines = [x.strip() for x in fh.read().replace("\r", "\n").splitlines() if x.strip()]
+            if lines:
+                stream.write(f"report: {os.path.basename(newest)}: {lines[-1][:150]}\n")
+                stream.flush()
 
 
 STUCK_SCRIPT = os.path.join("scripts", "stuck_surfaces.py")
@@ -231,8 +282,9 @@ def stuck_table(ws, h, folder):
                     os.path.join(folder, "fmus"), "--json", out, "--plot", out[:-len(".json")] + ".png"]
             start = time.perf_counter()
             with open(os.path.join(ws.report_dir, "logs", f"stuck_{os.path.basename(h.work)}.log"), "w") as log:
+                quiet = not ws.progress or getattr(ws, "held_out_progress", None) == "log"
                 proc = subprocess.run([sys.executable] + argv, cwd=ws.build_dir, env=env, stdout=log,
-                                      stderr=None if ws.progress else subprocess.DEVNULL)
+                                      stderr=log if quiet else None)
             ws.log.append({"name": f"stuck_{os.path.basename(h.work)}", "path": out,
                            "action": "made" if proc.returncode == 0 else "failed",
                            "seconds": time.perf_counter() - start, "command": "python " + " ".join(argv)})

@@ -489,3 +489,21 @@ def test_transient_peaks_with_a_window_are_the_alarm_statistic(tmp_path):
     p1 = transient_peaks(s, 0.002, window=1.0)
     assert p1["start 15 s"]["nonlinear"] == pytest.approx(rms_series(r["nonlinear"], 0.01, 1.0)[sel].max() / 0.002)
     assert p1["start 15 s"]["nonlinear"] < p0["start 15 s"]["nonlinear"]
+
+
+def test_the_report_runs_a_held_out_campaign_into_its_own_folder_only(tmp_path):
+    """The command the full report runs writes under its build directory only (work folder, FMU design
+    artifacts), reads the committed files, and names every campaign the rows use exactly once."""
+    import tomllib
+    from design.report.heldout import ARTIFACTS_WORK, B747_HELD_OUT, FASER_HELD_OUT
+    from design.report.workspace import ROOT
+    build = str(tmp_path / "report" / "build")
+    works = [h.work for h in FASER_HELD_OUT + B747_HELD_OUT]
+    assert len(set(works)) == len(works)
+    for h in FASER_HELD_OUT + B747_HELD_OUT:
+        argv = h.argv(build)
+        opt = dict(zip(argv[1::2], argv[2::2]))
+        assert opt["--work"] == os.path.join(build, h.work) and opt["--artifacts"] == os.path.join(build, ARTIFACTS_WORK)
+        assert all(os.path.isfile(opt[k]) and opt[k].startswith(ROOT) for k in ("--evaluate-only", "--evaluation"))
+        with open(opt["--evaluation"], "rb") as fh:          # the profile of the campaign's aircraft
+            assert os.path.basename(opt["--evaluate-only"]) == f"{tomllib.load(fh)['aircraft']}_longitudinal.json"

@@ -16,6 +16,10 @@ Format (SI units; every key is checked, an unknown one is an error naming it)::
     target_false_alarms_per_hour = 1.0              # for the threshold choice of the statistics
     roc_points = 60                  # thresholds per residual kept for the ROC (log-spaced)
     roc_range = {elevator = [1e-4, 1.0]}            # optional per residual; default run threshold x [1e-2, 1e2]
+    threshold_rule = "max"           # python -m harness thresholds: "max" (the largest fault-free rms of the
+                                     # design) or "tail" (its exceedance tail extrapolated to a rate)
+    design_false_alarms_per_hour = 1.0              # "tail": the rate the thresholds are designed for (all
+                                     # residuals together; default the target)
     [sample]                         # a distribution (below) or a constant for each entry
     fault_channel = {choices = ["elevator", "thrust", "none"], weights = [2, 2, 1]}   # "none": fault-free run
     fault_kind = {choices = ["loss_of_effectiveness", "bias", "stuck"]}
@@ -58,7 +62,8 @@ SAMPLED = ("fault_channel", "fault_kind", "onset", "duration", "magnitude", "spe
            "turbulence", "noise", "wind_north", "wind_east", "wind_down", "mass_scale", "aero_scale")
 TOP_KEYS = {"name", "description", "aircraft", "runs", "base_seed", "stop_time", "step_size", "controller",
             "command", "fdi", "sample", "substeps"}
-FDI_KEYS = {"thresholds", "grace", "target_false_alarms_per_hour", "roc_points", "roc_range"}
+FDI_KEYS = {"thresholds", "grace", "target_false_alarms_per_hour", "roc_points", "roc_range", "threshold_rule",
+            "design_false_alarms_per_hour"}
 DEFAULTS = {"fault_channel": "none", "fault_kind": "loss_of_effectiveness", "onset": 0.0, "duration": math.inf,
             "speed": 25.0, "altitude": 100.0, "gamma": 0.0, "turbulence": "none", "noise": 0.0,
             "wind_north": 0.0, "wind_east": 0.0, "wind_down": 0.0, "mass_scale": 1.0, "aero_scale": 1.0}
@@ -252,6 +257,13 @@ def parse_campaign(raw, default_name="campaign"):
     target = fdi.get("target_false_alarms_per_hour", 1.0)
     if isinstance(target, bool) or not isinstance(target, (int, float)) or not (math.isfinite(target) and target >= 0):
         raise CampaignError(f"fdi.target_false_alarms_per_hour: must be a number >= 0, got {target!r}")
+    rule = fdi.get("threshold_rule", "max")
+    if rule not in ("max", "tail"):
+        raise CampaignError(f"fdi.threshold_rule: must be \"max\" or \"tail\", got {rule!r}")
+    design_rate = fdi.get("design_false_alarms_per_hour", target)
+    if isinstance(design_rate, bool) or not isinstance(design_rate, (int, float)) or not (
+            math.isfinite(design_rate) and design_rate > 0):
+        raise CampaignError(f"fdi.design_false_alarms_per_hour: must be a number > 0, got {design_rate!r}")
     points = fdi.get("roc_points", 60)
     if isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= 1000:
         raise CampaignError(f"fdi.roc_points: must be an integer in [2, 1000], got {points!r}")

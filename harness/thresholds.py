@@ -147,22 +147,79 @@ def run_design_campaign(campaign, fmu_dir, workers, log):
     return done
 
 
-def choose(runs, channels, target, windows=WINDOWS):
+#: The tail rule: the number of largest per-run fault-free peaks its exponential tail is fitted to.
+TAIL_RUNS = 10
+
+
+def tail_threshold(peaks, onsets, hours, rate, k=TAIL_RUNS, confidence=CONFIDENCE):
+    """The threshold of the tail rule: the level whose false-alarm rate, extrapolated from the exceedance tail
+    of the design runs, is ``rate`` per hour (never below the largest peak: no design false alarm).
+
+    Peaks over threshold of the per-run peaks: above u, the (k+1)-th largest peak, the excesses of the k largest
+    are taken as exponential with scale beta (the Gumbel domain of the maximum of a Gaussian-like process), so
+    runs exceed x > u at the rate (k / hours) exp(-(x - u) / beta) per hour. beta is taken at its one-sided
+    ``confidence`` upper bound (2 k beta_hat / chi2_{1 - confidence}(2 k): a longer tail, a higher threshold),
+    and each exceeding run counts m alarm onsets, m the mean number of onsets above u of the k runs above it
+    (an exceedance of the windowless test chatters). Solving m (k / hours) exp(-(tau - u) / beta) = rate:
+    tau = u + beta ln(m k / (hours rate)).
+
+    Parameters
+    ----------
+    peaks : array (n,), the largest test statistic (unit of the residual) of each run over the time its
+        residual is not excused (runs with such time only)
+    onsets : array (n,), the number of rising edges of (statistic > u) over that time, per run (callable
+        ``onsets(u) -> array (n,)``)
+    hours : float, h, the time the residual is not excused, over all runs
+    rate : float, per hour, the design rate of this residual
+
+    Returns
+    -------
+    tau : float
+    fit : dict (u, beta_hat, beta_upper, k, multiplicity, extrapolated: the level before the clamp to the
+        largest peak, largest_peak, hours, rate_per_hour)
+    """
+    from scipy.stats import chi2
+    x = np.sort(np.asarray(peaks, dtype=float))[::-1]
+    k = int(min(k, x.size - 1))
+    if k < 2 or not hours > 0:
+        return float(x[0]) if x.size else 1e-12, {"k": k, "note": "too few runs for the tail; the largest peak"}
+    u = float(x[k])
+    beta_hat = float(np.mean(x[:k] - u))
+    beta_up = 2.0 * k * beta_hat / float(chi2.ppf(1.0 - confidence, 2 * k))
+    counts = np.asarray(onsets(u), dtype=float)
+    m = max(1.0, float(counts[counts > 0].mean())) if np.any(counts > 0) else 1.0
+    extrapolated = u + beta_up * math.log(max(m * k / (hours * rate), 1.0))
+    tau = max(extrapolated, float(x[0]))
+    return float(tau), {"u": u, "beta_hat": beta_hat, "beta_upper": beta_up, "k": k, "multiplicity": m,
+                        "extrapolated": float(extrapolated), "largest_peak": float(x[0]), "hours": float(hours),
+                        "rate_per_hour": float(rate)}
+
+
+def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None):
     """The per-residual (threshold, window) and the per-window table from the design runs.
+
+    ``rule``: "max", the threshold is the largest rms of the design runs while the residual is not excused (no
+    design false alarm); "tail", :func:`tail_threshold` with the design rate ``design_rate`` (per hour, all
+    residuals together, default ``target``) shared equally among the residuals. Either counts every time the
+    residual is not excused, the other channels' faults included (an alarm there is a false alarm, as in the
+    evaluation).
 
     Returns
     -------
     chosen : {c: {"threshold", "window"}}
     table : {c: [{"window_s", "threshold", "fault_runs", "detected", "detection_probability",
-        "median_delay_s", "fault_free_peak_by_turbulence": {level: largest rms while not excused}}]}
+        "median_delay_s", "fault_free_peak_by_turbulence": {level: largest rms while not excused},
+        "tail": the fit (rule "tail")}]}
     """
     from design.fdi.alarm import rms_series
     from harness.metrics import excused_mask, residual_of
     chosen, table = {}, {}
+    per_residual = (target if design_rate is None else design_rate) / len(channels)
     for c in channels:
         rows = []
         for T in windows:
             peak, series, by_level = 0.0, [], {}
+            peaks, nominal_rms, hours = [], [], 0.0
             for run in runs:
                 t = np.asarray(run["time"])
                 faults = [_Fault(*f) for f in run["faults"]]
@@ -172,8 +229,17 @@ def choose(runs, channels, target, windows=WINDOWS):
                     peak = max(peak, float(rms[nominal].max()))
                     level = run.get("turbulence", "none")
                     by_level[level] = max(by_level.get(level, 0.0), float(rms[nominal].max()))
+                    peaks.append(float(rms[nominal].max()))
+                    nominal_rms.append(np.where(nominal, rms, 0.0))
+                    hours += float(np.count_nonzero(nominal)) * run["step"] / 3600.0
                 series.append((t, faults, rms))
-            tau = peak if peak > 0.0 else 1e-12
+            fit = None
+            if rule == "tail":
+                def onsets(u):
+                    return [int(np.count_nonzero(np.diff((r > u).astype(np.int8), prepend=0) > 0)) for r in nominal_rms]
+                tau, fit = tail_threshold(peaks, onsets, hours, per_residual)
+            else:
+                tau = peak if peak > 0.0 else 1e-12
             delays = []
             n_fault = 0
             for (t, faults, rms), run in zip(series, runs):
@@ -185,10 +251,13 @@ def choose(runs, channels, target, windows=WINDOWS):
                     hits = np.flatnonzero(window & (rms > tau))
                     if hits.size:
                         delays.append(float(t[hits[0]] - f.start))
-            rows.append({"window_s": T, "threshold": tau, "fault_runs": n_fault, "detected": len(delays),
-                         "detection_probability": len(delays) / n_fault if n_fault else None,
-                         "median_delay_s": float(np.median(delays)) if delays else None,
-                         "fault_free_peak_by_turbulence": dict(sorted(by_level.items()))})
+            row = {"window_s": T, "threshold": tau, "fault_runs": n_fault, "detected": len(delays),
+                   "detection_probability": len(delays) / n_fault if n_fault else None,
+                   "median_delay_s": float(np.median(delays)) if delays else None,
+                   "fault_free_peak_by_turbulence": dict(sorted(by_level.items()))}
+            if fit is not None:
+                row["tail"] = fit
+            rows.append(row)
         table[c] = rows
         fast = [r for r in rows if r["median_delay_s"] is not None and r["median_delay_s"] <= MAX_MEDIAN_DELAY_S]
         pool = fast or rows
@@ -284,7 +353,9 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     runs = run_design_campaign(campaign, fmu_dir, workers, log)
     save_design_runs(runs, os.path.join(work_dir, DESIGN_RUNS_FILE))
     channels = sorted(runs[0]["residuals"])
-    chosen, table = choose(runs, channels, target)
+    rule = campaign.raw.get("fdi", {}).get("threshold_rule", "max")
+    design_rate = float(campaign.raw.get("fdi", {}).get("design_false_alarms_per_hour", target))
+    chosen, table = choose(runs, channels, target, rule=rule, design_rate=design_rate)
     from harness.detectability import detectability_bound
     bound = detectability_bound(runs, chosen)
     hours = sum(r["time"][-1] - r["time"][0] for r in runs) / 3600.0
@@ -296,6 +367,7 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
                "campaign_sha256": _sha256(campaign_path), "base_seed": campaign.base_seed, "runs": campaign.runs,
                "seeds": run_seeds(campaign), "flight_hours": hours, "fault_free_hours": have,
                "design_false_alarms": 0, "target_false_alarms_per_hour": target, "confidence": CONFIDENCE,
+               "threshold_rule": rule, "design_false_alarms_per_hour": design_rate,
                "upper_bound_per_hour": rate_upper_bound(0, have, CONFIDENCE),
                "fdi_fmu_sha256": _sha256(paths[("fdi_full" if bank == "full" else "fdi")]),
                "candidates": table, "detectability_bound": bound,

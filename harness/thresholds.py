@@ -16,7 +16,11 @@ design step may not import what it runs). One call does the whole chain, determi
    the alarm test (:func:`design.fdi.alarm.rms_series`, the FMU's recursion) is computed on every run;
    the threshold tau_c(T) is the largest rms over the time c is not excused (outside its own faults and
    their grace): the smallest threshold with no false alarm in the design campaign, so the upper bound
-   is 2.996 / H. The window is the candidate with the highest detection probability of the design
+   is 2.996 / H. With ``[fdi] threshold_rule = "tail"`` the threshold is instead extrapolated from the
+   exceedance tail of the per-run peaks to ``design_false_alarms_per_hour`` shared among the residuals
+   (:func:`tail_threshold`; never below the largest peak, so the bound holds too): the largest peak of a
+   few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
+   size sees. The window is the candidate with the highest detection probability of the design
    campaign's faults on c (rms above tau within [onset, stop + grace)) among those with a median
    delay <= 2 s (all, if none), the shorter window on a tie.
 5. **Thresholds file** ``-o FILE``: the chosen (threshold, window) per residual with the provenance

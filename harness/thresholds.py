@@ -152,59 +152,80 @@ def run_design_campaign(campaign, fmu_dir, workers, log):
 
 
 #: The tail rule: the number of largest per-run fault-free peaks its exponential tail is fitted to.
-TAIL_RUNS = 10
+TAIL_RUNS = 20
+#: Quantiles of the unit exponential at which the alarm onsets of an exceeding run are measured.
+_EXCESS_Q = -np.log1p(-(np.arange(10) + 0.5) / 10.0)
 
 
-def tail_threshold(peaks, onsets, hours, rate, k=TAIL_RUNS, confidence=CONFIDENCE):
+def rising_steps(rms, nominal):
+    """The alarm onsets a threshold x would give on one run, as intervals: (lows, highs) of the samples i where
+    the residual is not excused and rms rises (rms[i-1] < rms[i], rms[-1] = 0); an onset at x happens at i
+    exactly when lows[i] <= x < highs[i] (the evaluation's definition, :mod:`design.fdi.detection`)."""
+    rms = np.asarray(rms, dtype=float)
+    prev = np.concatenate(([0.0], rms[:-1]))
+    keep = nominal & (rms > prev)
+    return prev[keep], rms[keep]
+
+
+def onset_count(lows, highs, x):
+    """The number of alarm onsets at threshold(s) x: #{i: lows[i] <= x < highs[i]} (array like x)."""
+    x = np.asarray(x, dtype=float)
+    return (np.searchsorted(np.sort(lows), x, side="right") - np.searchsorted(np.sort(highs), x, side="right"))
+
+
+def tail_threshold(peaks, steps, hours, rate, k=TAIL_RUNS):
     """The threshold of the tail rule: the level whose false-alarm rate, extrapolated from the exceedance tail
-    of the design runs, is ``rate`` per hour (never below the largest peak: no design false alarm).
+    of the design runs, is ``rate`` per hour; never below the largest peak (no design false alarm).
 
     Peaks over threshold of the per-run peaks: above u, the (k+1)-th largest peak, the excesses of the k largest
-    are taken as exponential with scale beta (the Gumbel domain of the maximum of a Gaussian-like process), so
-    runs exceed x > u at the rate (k / hours) exp(-(x - u) / beta) per hour. beta is taken at its one-sided
-    ``confidence`` upper bound (2 k beta_hat / chi2_{1 - confidence}(2 k): a longer tail, a higher threshold),
-    and each exceeding run counts m alarm onsets, m the mean number of onsets above u of the k runs above it
-    (an exceedance of the windowless test chatters). Solving m (k / hours) exp(-(tau - u) / beta) = rate:
-    tau = u + beta ln(m k / (hours rate)).
+    are exponential with scale beta (the Gumbel domain of the maximum of a Gaussian-like process; beta by
+    maximum likelihood, their mean), so runs exceed a level x > u at the rate (k / hours) exp(-(x - u) / beta)
+    per hour. An exceeding run gives m alarm onsets: m is measured on the k top runs, each at the level its
+    own peak minus an exponential excess (ten quantiles of Exp(beta)), which is how far a new run exceeds a
+    level in the tail (the windowless test chatters: several onsets per excursion). Solving
+    m (k / hours) exp(-(tau - u) / beta) = rate: tau = u + beta ln(m k / (hours rate)).
 
     Parameters
     ----------
     peaks : array (n,), the largest test statistic (unit of the residual) of each run over the time its
         residual is not excused (runs with such time only)
-    onsets : array (n,), the number of rising edges of (statistic > u) over that time, per run (callable
-        ``onsets(u) -> array (n,)``)
+    steps : list of n (lows, highs), each run's :func:`rising_steps`
     hours : float, h, the time the residual is not excused, over all runs
     rate : float, per hour, the design rate of this residual
 
     Returns
     -------
     tau : float
-    fit : dict (u, beta_hat, beta_upper, k, multiplicity, extrapolated: the level before the clamp to the
-        largest peak, largest_peak, hours, rate_per_hour)
+    fit : dict (u, beta, k, multiplicity, extrapolated: the level before the clamp to the largest peak,
+        largest_peak, hours, rate_per_hour)
     """
-    from scipy.stats import chi2
-    x = np.sort(np.asarray(peaks, dtype=float))[::-1]
-    k = int(min(k, x.size - 1))
+    peaks = np.asarray(peaks, dtype=float)
+    order = np.argsort(peaks)[::-1]
+    k = int(min(k, peaks.size - 1))
     if k < 2 or not hours > 0:
-        return float(x[0]) if x.size else 1e-12, {"k": k, "note": "too few runs for the tail; the largest peak"}
+        top = float(peaks.max()) if peaks.size else 1e-12
+        return top, {"k": k, "largest_peak": top, "note": "too few runs for the tail; the largest peak"}
+    x = peaks[order]
     u = float(x[k])
-    beta_hat = float(np.mean(x[:k] - u))
-    beta_up = 2.0 * k * beta_hat / float(chi2.ppf(1.0 - confidence, 2 * k))
-    counts = np.asarray(onsets(u), dtype=float)
-    m = max(1.0, float(counts[counts > 0].mean())) if np.any(counts > 0) else 1.0
-    extrapolated = u + beta_up * math.log(max(m * k / (hours * rate), 1.0))
+    beta = float(np.mean(x[:k] - u))
+    counts = []
+    for i in order[:k]:
+        lows, highs = steps[i]
+        counts.append(onset_count(lows, highs, peaks[i] - beta * _EXCESS_Q))
+    m = max(1.0, float(np.mean(counts)))
+    extrapolated = u + beta * math.log(max(m * k / (hours * rate), 1.0))
     tau = max(extrapolated, float(x[0]))
-    return float(tau), {"u": u, "beta_hat": beta_hat, "beta_upper": beta_up, "k": k, "multiplicity": m,
-                        "extrapolated": float(extrapolated), "largest_peak": float(x[0]), "hours": float(hours),
-                        "rate_per_hour": float(rate)}
+    return float(tau), {"u": u, "beta": beta, "k": k, "multiplicity": m, "extrapolated": float(extrapolated),
+                        "largest_peak": float(x[0]), "hours": float(hours), "rate_per_hour": float(rate)}
 
 
 def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None):
     """The per-residual (threshold, window) and the per-window table from the design runs.
 
     ``rule``: "max", the threshold is the largest rms of the design runs while the residual is not excused (no
-    design false alarm); "tail", :func:`tail_threshold` with the design rate ``design_rate`` (per hour, all
-    residuals together, default ``target``) shared equally among the residuals. Either counts every time the
+    design false alarm), a tie in detection goes to the shorter window; "tail", :func:`tail_threshold` with
+    the design rate ``design_rate`` (per hour, all residuals together, default ``target``) shared equally
+    among the residuals, a tie in detection goes to the lower threshold. Either counts every time the
     residual is not excused, the other channels' faults included (an alarm there is a false alarm, as in the
     evaluation).
 
@@ -223,7 +244,7 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
         rows = []
         for T in windows:
             peak, series, by_level = 0.0, [], {}
-            peaks, nominal_rms, hours = [], [], 0.0
+            peaks, steps, hours = [], [], 0.0
             for run in runs:
                 t = np.asarray(run["time"])
                 faults = [_Fault(*f) for f in run["faults"]]
@@ -233,15 +254,14 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
                     peak = max(peak, float(rms[nominal].max()))
                     level = run.get("turbulence", "none")
                     by_level[level] = max(by_level.get(level, 0.0), float(rms[nominal].max()))
-                    peaks.append(float(rms[nominal].max()))
-                    nominal_rms.append(np.where(nominal, rms, 0.0))
+                    if rule == "tail":
+                        peaks.append(float(rms[nominal].max()))
+                        steps.append(rising_steps(rms, nominal))
                     hours += float(np.count_nonzero(nominal)) * run["step"] / 3600.0
                 series.append((t, faults, rms))
             fit = None
             if rule == "tail":
-                def onsets(u):
-                    return [int(np.count_nonzero(np.diff((r > u).astype(np.int8), prepend=0) > 0)) for r in nominal_rms]
-                tau, fit = tail_threshold(peaks, onsets, hours, per_residual)
+                tau, fit = tail_threshold(peaks, steps, hours, per_residual)
             else:
                 tau = peak if peak > 0.0 else 1e-12
             delays = []
@@ -265,7 +285,10 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
         table[c] = rows
         fast = [r for r in rows if r["median_delay_s"] is not None and r["median_delay_s"] <= MAX_MEDIAN_DELAY_S]
         pool = fast or rows
-        best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["window_s"]))
+        if rule == "tail":      # a tie in detection goes to the lowest threshold (a sustained bias b reads b)
+            best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["threshold"], -r["window_s"]))
+        else:
+            best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["window_s"]))
         chosen[c] = {"threshold": best["threshold"], "window": best["window_s"]}
     return chosen, table
 

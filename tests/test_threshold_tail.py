@@ -11,49 +11,49 @@ import pytest
 from scipy.stats import norm
 
 from harness.campaign_file import CampaignError, parse_campaign
-from harness.thresholds import choose, tail_threshold
+from harness.thresholds import choose, onset_count, rising_steps, tail_threshold
 
 STEP = 0.01                     # s
 RUN_S = 60.0
 
 
-def _peaks_and_onsets(samples):
-    peaks = samples.max(axis=1)
-
-    def onsets(u):
-        above = (samples > u).astype(np.int8)
-        return np.count_nonzero(np.diff(above, axis=1, prepend=0) > 0, axis=1)
-    return peaks, onsets
-
-
 def _design(samples, rate, **kw):
-    peaks, onsets = _peaks_and_onsets(samples)
+    nominal = np.ones(samples.shape[1], dtype=bool)
+    steps = [rising_steps(r, nominal) for r in samples]
     hours = samples.size * STEP / 3600.0
-    return tail_threshold(peaks, onsets, hours, rate, **kw)
+    return tail_threshold(samples.max(axis=1), steps, hours, rate, **kw)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_tail_threshold_meets_the_rate_of_exponential_samples(seed):
-    """Samples Exp(beta), 100 per second: the rate of x exceedances is 360000 e^(-x / beta) per hour (minus the
-    repeats, negligible that far out). With the unbiased scale (confidence 0.5) the design rate is met within a
-    factor 4 (two standard errors of the scale over k = 40 excesses, 1 / sqrt(40) of the ln(120) = 4.8 scales
-    extrapolated); with the 95 % upper scale the true rate is below it."""
+    """Samples Exp(beta), 100 per second: the rate of x exceedances is 360000 e^(-x / beta) per hour (repeats
+    negligible that far out: an exceeding run has about one onset). The fitted level meets the design
+    rate within a factor 4 (two standard errors of the scale over k = 40 excesses: 1 / sqrt(40) of the
+    ln(120) = 4.8 scales extrapolated); the threshold is never below the largest design peak."""
     rng = np.random.default_rng(seed)
     beta, rate = 0.01, 0.05
     samples = rng.exponential(beta, size=(400, int(RUN_S / STEP)))
     per_hour = 3600.0 / STEP
-
-    def true_rate(x):
-        return per_hour * math.exp(-x / beta)
-    tau, fit = _design(samples, rate, k=40, confidence=0.5)
-    assert fit["k"] == 40 and fit["beta_hat"] == pytest.approx(beta, rel=0.4)
-    x = fit["extrapolated"]             # the fitted level (the threshold is never below the largest peak)
-    assert rate / 4.0 < true_rate(x) < 4.0 * rate, (x, true_rate(x))
+    tau, fit = _design(samples, rate, k=40)
+    assert fit["k"] == 40 and fit["beta"] == pytest.approx(beta, rel=0.4)
+    assert 1.0 <= fit["multiplicity"] < 1.5     # slightly above 1: a run's second-largest sample near its peak
+    x = fit["extrapolated"]
+    true_rate = per_hour * math.exp(-x / beta)
+    assert rate / 4.0 < true_rate < 4.0 * rate, (x, true_rate)
     assert tau == max(x, samples.max())
-    tau95, fit95 = _design(samples, rate, k=40)
-    assert fit95["beta_upper"] > fit95["beta_hat"] and fit95["extrapolated"] > x
-    assert true_rate(fit95["extrapolated"]) < rate
-    assert tau95 >= samples.max()
+
+
+def test_onset_count_is_the_rising_edges_of_the_alarm():
+    """onset_count(rising_steps) at any level equals the rising edges of (r > x) counted directly, where the
+    residual is not excused (the evaluation's false alarms)."""
+    rng = np.random.default_rng(5)
+    r = np.abs(rng.normal(size=3000)).cumsum() % 3.0
+    nominal = rng.random(3000) > 0.2
+    lows, highs = rising_steps(r, nominal)
+    for x in (0.1, 0.7, 1.5, 2.9):
+        on = r > x
+        direct = np.count_nonzero(on & ~np.concatenate(([False], on[:-1])) & nominal)
+        assert onset_count(lows, highs, x) == direct
 
 
 def test_tail_threshold_is_conservative_for_gaussian_samples():

@@ -39,7 +39,8 @@ def report_run(run_id, params, t, cols, summary, out_dir):
     onset = params["onset"] if params["fault_channel"] != "none" else np.inf
     fas = summary["false_alarms"]
     before = sum(1 for f in fas if f["time_s"] < onset)
-    print(f"run {run_id}: {params['fault_channel']} {params['fault_kind']} {params['magnitude']:.3g} from "
+    size = "" if params.get("magnitude") is None else f" {params['magnitude']:.3g}"
+    print(f"run {run_id}: {params['fault_channel']} {params['fault_kind']}{size} from "
           f"{onset:.2f} s; trim {params['speed']:.2f} m/s, {params['altitude']:.0f} m, {params['turbulence']} "
           f"turbulence; {len(fas)} false alarms, {before} before the onset: "
           + ", ".join(f"{f['residual'].split('.', 1)[1]} {f['time_s']:.2f} s" for f in fas))

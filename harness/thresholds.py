@@ -16,7 +16,11 @@ design step may not import what it runs). One call does the whole chain, determi
    the alarm test (:func:`design.fdi.alarm.rms_series`, the FMU's recursion) is computed on every run;
    the threshold tau_c(T) is the largest rms over the time c is not excused (outside its own faults and
    their grace): the smallest threshold with no false alarm in the design campaign, so the upper bound
-   is 2.996 / H. The window is the candidate with the highest detection probability of the design
+   is 2.996 / H. With ``[fdi] threshold_rule = "tail"`` the threshold is instead extrapolated from the
+   exceedance tail of the per-run peaks to ``design_false_alarms_per_hour`` shared among the residuals
+   (:func:`tail_threshold`; never below the largest peak, so the bound holds too): the largest peak of a
+   few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
+   size sees. The window is the candidate with the highest detection probability of the design
    campaign's faults on c (rms above tau within [onset, stop + grace)) among those with a median
    delay <= 2 s (all, if none), the shorter window on a tie.
 5. **Thresholds file** ``-o FILE``: the chosen (threshold, window) per residual with the provenance
@@ -147,22 +151,100 @@ def run_design_campaign(campaign, fmu_dir, workers, log):
     return done
 
 
-def choose(runs, channels, target, windows=WINDOWS):
+#: The tail rule: the number of largest per-run fault-free peaks its exponential tail is fitted to.
+TAIL_RUNS = 20
+#: Quantiles of the unit exponential at which the alarm onsets of an exceeding run are measured.
+_EXCESS_Q = -np.log1p(-(np.arange(10) + 0.5) / 10.0)
+
+
+def rising_steps(rms, nominal):
+    """The alarm onsets a threshold x would give on one run, as intervals: (lows, highs) of the samples i where
+    the residual is not excused and rms rises (rms[i-1] < rms[i], rms[-1] = 0); an onset at x happens at i
+    exactly when lows[i] <= x < highs[i] (the evaluation's definition, :mod:`design.fdi.detection`)."""
+    rms = np.asarray(rms, dtype=float)
+    prev = np.concatenate(([0.0], rms[:-1]))
+    keep = nominal & (rms > prev)
+    return prev[keep], rms[keep]
+
+
+def onset_count(lows, highs, x):
+    """The number of alarm onsets at threshold(s) x: #{i: lows[i] <= x < highs[i]} (array like x)."""
+    x = np.asarray(x, dtype=float)
+    return (np.searchsorted(np.sort(lows), x, side="right") - np.searchsorted(np.sort(highs), x, side="right"))
+
+
+def tail_threshold(peaks, steps, hours, rate, k=TAIL_RUNS):
+    """The threshold of the tail rule: the level whose false-alarm rate, extrapolated from the exceedance tail
+    of the design runs, is ``rate`` per hour; never below the largest peak (no design false alarm).
+
+    Peaks over threshold of the per-run peaks: above u, the (k+1)-th largest peak, the excesses of the k largest
+    are exponential with scale beta (the Gumbel domain of the maximum of a Gaussian-like process; beta by
+    maximum likelihood, their mean), so runs exceed a level x > u at the rate (k / hours) exp(-(x - u) / beta)
+    per hour. An exceeding run gives m alarm onsets: m is measured on the k top runs, each at the level its
+    own peak minus an exponential excess (ten quantiles of Exp(beta)), which is how far a new run exceeds a
+    level in the tail (the windowless test chatters: several onsets per excursion). Solving
+    m (k / hours) exp(-(tau - u) / beta) = rate: tau = u + beta ln(m k / (hours rate)).
+
+    Parameters
+    ----------
+    peaks : array (n,), the largest test statistic (unit of the residual) of each run over the time its
+        residual is not excused (runs with such time only)
+    steps : list of n (lows, highs), each run's :func:`rising_steps`
+    hours : float, h, the time the residual is not excused, over all runs
+    rate : float, per hour, the design rate of this residual
+
+    Returns
+    -------
+    tau : float
+    fit : dict (u, beta, k, multiplicity, extrapolated: the level before the clamp to the largest peak,
+        largest_peak, hours, rate_per_hour)
+    """
+    peaks = np.asarray(peaks, dtype=float)
+    order = np.argsort(peaks)[::-1]
+    k = int(min(k, peaks.size - 1))
+    if k < 2 or not hours > 0:
+        top = float(peaks.max()) if peaks.size else 1e-12
+        return top, {"k": k, "largest_peak": top, "note": "too few runs for the tail; the largest peak"}
+    x = peaks[order]
+    u = float(x[k])
+    beta = float(np.mean(x[:k] - u))
+    counts = []
+    for i in order[:k]:
+        lows, highs = steps[i]
+        counts.append(onset_count(lows, highs, peaks[i] - beta * _EXCESS_Q))
+    m = max(1.0, float(np.mean(counts)))
+    extrapolated = u + beta * math.log(max(m * k / (hours * rate), 1.0))
+    tau = max(extrapolated, float(x[0]))
+    return float(tau), {"u": u, "beta": beta, "k": k, "multiplicity": m, "extrapolated": float(extrapolated),
+                        "largest_peak": float(x[0]), "hours": float(hours), "rate_per_hour": float(rate)}
+
+
+def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None):
     """The per-residual (threshold, window) and the per-window table from the design runs.
+
+    ``rule``: "max", the threshold is the largest rms of the design runs while the residual is not excused (no
+    design false alarm), a tie in detection goes to the shorter window; "tail", :func:`tail_threshold` with
+    the design rate ``design_rate`` (per hour, all residuals together, default ``target``) shared equally
+    among the residuals, a tie in detection goes to the lower threshold. Either counts every time the
+    residual is not excused, the other channels' faults included (an alarm there is a false alarm, as in the
+    evaluation).
 
     Returns
     -------
     chosen : {c: {"threshold", "window"}}
     table : {c: [{"window_s", "threshold", "fault_runs", "detected", "detection_probability",
-        "median_delay_s", "fault_free_peak_by_turbulence": {level: largest rms while not excused}}]}
+        "median_delay_s", "fault_free_peak_by_turbulence": {level: largest rms while not excused},
+        "tail": the fit (rule "tail")}]}
     """
     from design.fdi.alarm import rms_series
     from harness.metrics import excused_mask, residual_of
     chosen, table = {}, {}
+    per_residual = (target if design_rate is None else design_rate) / len(channels)
     for c in channels:
         rows = []
         for T in windows:
             peak, series, by_level = 0.0, [], {}
+            peaks, steps, hours = [], [], 0.0
             for run in runs:
                 t = np.asarray(run["time"])
                 faults = [_Fault(*f) for f in run["faults"]]
@@ -172,8 +254,16 @@ def choose(runs, channels, target, windows=WINDOWS):
                     peak = max(peak, float(rms[nominal].max()))
                     level = run.get("turbulence", "none")
                     by_level[level] = max(by_level.get(level, 0.0), float(rms[nominal].max()))
+                    if rule == "tail":
+                        peaks.append(float(rms[nominal].max()))
+                        steps.append(rising_steps(rms, nominal))
+                    hours += float(np.count_nonzero(nominal)) * run["step"] / 3600.0
                 series.append((t, faults, rms))
-            tau = peak if peak > 0.0 else 1e-12
+            fit = None
+            if rule == "tail":
+                tau, fit = tail_threshold(peaks, steps, hours, per_residual)
+            else:
+                tau = peak if peak > 0.0 else 1e-12
             delays = []
             n_fault = 0
             for (t, faults, rms), run in zip(series, runs):
@@ -185,14 +275,20 @@ def choose(runs, channels, target, windows=WINDOWS):
                     hits = np.flatnonzero(window & (rms > tau))
                     if hits.size:
                         delays.append(float(t[hits[0]] - f.start))
-            rows.append({"window_s": T, "threshold": tau, "fault_runs": n_fault, "detected": len(delays),
-                         "detection_probability": len(delays) / n_fault if n_fault else None,
-                         "median_delay_s": float(np.median(delays)) if delays else None,
-                         "fault_free_peak_by_turbulence": dict(sorted(by_level.items()))})
+            row = {"window_s": T, "threshold": tau, "fault_runs": n_fault, "detected": len(delays),
+                   "detection_probability": len(delays) / n_fault if n_fault else None,
+                   "median_delay_s": float(np.median(delays)) if delays else None,
+                   "fault_free_peak_by_turbulence": dict(sorted(by_level.items()))}
+            if fit is not None:
+                row["tail"] = fit
+            rows.append(row)
         table[c] = rows
         fast = [r for r in rows if r["median_delay_s"] is not None and r["median_delay_s"] <= MAX_MEDIAN_DELAY_S]
         pool = fast or rows
-        best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["window_s"]))
+        if rule == "tail":      # a tie in detection goes to the lowest threshold (a sustained bias b reads b)
+            best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["threshold"], -r["window_s"]))
+        else:
+            best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["window_s"]))
         chosen[c] = {"threshold": best["threshold"], "window": best["window_s"]}
     return chosen, table
 
@@ -284,7 +380,9 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     runs = run_design_campaign(campaign, fmu_dir, workers, log)
     save_design_runs(runs, os.path.join(work_dir, DESIGN_RUNS_FILE))
     channels = sorted(runs[0]["residuals"])
-    chosen, table = choose(runs, channels, target)
+    rule = campaign.raw.get("fdi", {}).get("threshold_rule", "max")
+    design_rate = float(campaign.raw.get("fdi", {}).get("design_false_alarms_per_hour", target))
+    chosen, table = choose(runs, channels, target, rule=rule, design_rate=design_rate)
     from harness.detectability import detectability_bound
     bound = detectability_bound(runs, chosen)
     hours = sum(r["time"][-1] - r["time"][0] for r in runs) / 3600.0
@@ -296,6 +394,7 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
                "campaign_sha256": _sha256(campaign_path), "base_seed": campaign.base_seed, "runs": campaign.runs,
                "seeds": run_seeds(campaign), "flight_hours": hours, "fault_free_hours": have,
                "design_false_alarms": 0, "target_false_alarms_per_hour": target, "confidence": CONFIDENCE,
+               "threshold_rule": rule, "design_false_alarms_per_hour": design_rate,
                "upper_bound_per_hour": rate_upper_bound(0, have, CONFIDENCE),
                "fdi_fmu_sha256": _sha256(paths[("fdi_full" if bank == "full" else "fdi")]),
                "candidates": table, "detectability_bound": bound,

@@ -217,9 +217,30 @@ OPTIONAL_SPECS = (
             design_modules=("fdi/scheduled_projection.py", "fdi/full_scheduling.py"),
             artifacts=(("fdi_lon_bank.json", "fdi_lon_bank.json"),),
             design_steps=(DesignStep("fdi_lon_bank.json", ("fdi-lon-bank", "--aircraft", "{aircraft}", "--quiet")),),
+            alarm_bank="projection", residual_names=("fdi_lon_bank.json", "groups", "name"),
             description="scheduled projection FDI bank of the longitudinal motion with air data (thrust, elevator; "
                         "any aircraft; docs/fdi-in-flight.md)"),
 )
+
+#: The longitudinal FDI bank (``[fdi] bank``, design.fdi.alarm BANKS) a scenario flies when it names none and has
+#: no heading or roll command, per aircraft (default "longitudinal", the observer bank FdiFilterBankFmu):
+#: "projection", the longitudinal projection bank with air data, where it meets more of issue 24's targets on
+#: its held-out campaign than the observer bank (docs/fdi-evaluation-projection.md); its FMU FdiLonBankFmu
+#: is then part of the aircraft's default build (:func:`default_specs`), with its thresholds file.
+DEFAULT_LON_BANK = {"faser": "longitudinal", "b747": "projection"}
+
+
+def default_lon_bank(aircraft="faser"):
+    """The ``[fdi] bank`` of a scenario of the aircraft that names none (and flies no lateral command)."""
+    return DEFAULT_LON_BANK.get(aircraft, "longitudinal")
+
+
+def default_specs(aircraft="faser"):
+    """The specs ``fmus build`` builds without ``--only`` for the aircraft (before :func:`specs_for_aircraft`):
+    :data:`FMU_SPECS`, and FdiLonBankFmu where the projection bank is the aircraft's default longitudinal bank."""
+    extra = [s for s in OPTIONAL_SPECS if s.key == "fdi_lon_bank" and default_lon_bank(aircraft) == "projection"]
+    return list(FMU_SPECS) + extra
+
 
 #: The design step of each artifact file name (from the specs' ``design_steps``: those a default build runs).
 DESIGN_STEPS = {step.artifact: step for spec in FMU_SPECS for step in spec.design_steps}

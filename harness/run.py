@@ -250,6 +250,16 @@ def _native_build(fmu_dir):
     return manifest
 
 
+def scenario_fmu_keys(scenario):
+    """The ``fmus build`` keys (:data:`fmus.components.FMU_SPECS` and the optional specs) of the FMUs a
+    scenario runs: the aircraft, the fault injector, its controllers, the environment and sensors it uses, its
+    FDI bank (what :func:`locate_fmus` looks for)."""
+    keys = ["aircraft", "faults"] + ([] if scenario.controller == "open_loop" else [scenario.controller])
+    keys += ["lateral"] if scenario.lateral_controller else []
+    keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
+    return [SPEC_KEY[k] for k in keys + [fdi_key(scenario)]]
+
+
 def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     """{instance key: path} of the FMUs the scenario needs (``fdi`` only when it exists or can be built).
 
@@ -263,7 +273,8 @@ def locate_fmus(scenario, fmu_dir, build_missing=True, log=sys.stderr):
     keys += ["lateral"] if scenario.lateral_controller else []
     spec_key = SPEC_KEY
     keys += [k for k, wanted in (("environment", scenario.wind), ("sensors", scenario.sensors)) if wanted is not None]
-    known = {s.key for s in FMU_SPECS}
+    from fmus.components import default_specs
+    known = {s.key for s in default_specs(scenario.aircraft)}
     fdi = fdi_key(scenario)
     if spec_key[fdi] in known or os.path.isfile(os.path.join(fmu_dir, FMU_FILES[fdi])):
         keys.append(fdi)

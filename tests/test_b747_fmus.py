@@ -27,9 +27,10 @@ def _variables(path):
 def test_build_carries_the_747s_channels_and_skips_the_gain_scheduled_regulator(fmu_dir):
     manifest = json.load(open(os.path.join(fmu_dir, "build_manifest.json")))
     assert manifest["aircraft"] == "b747"
-    # the aircraft-independent environment and sensors FMUs are built for every aircraft
+    # the aircraft-independent environment and sensors FMUs are built for every aircraft; the projection bank with
+    # air data (fdi_lon_bank) is the 747's default FDI bank, the observer bank is built too
     assert sorted(manifest["fmus"]) == ["aircraft", "environment", "fault_injector", "fdi_filter_bank",
-                                        "hinf_controller", "sensors"]
+                                        "fdi_lon_bank", "hinf_controller", "sensors"]
     assert "rudder" in manifest["skipped"]["gain_scheduled_controller"]
     plane = _variables(os.path.join(fmu_dir, "AircraftFmu.fmu"))
     for name in ("stabilizer_cmd", "upper_rudder_cmd", "lower_rudder_cmd", "fault.stabilizer.effectiveness",
@@ -104,7 +105,7 @@ def test_fmu_loop_matches_the_python_loop_and_isolates_both_faults(fmu_dir, tmp_
                       "magnitude": 0.5},
                      {"channel": "thrust", "kind": "loss_of_effectiveness", "start": 32.0, "stop": 42.0,
                       "magnitude": 0.4}],
-           "fdi": {"thresholds": {"elevator": 0.00174, "thrust": 8217.0}}}
+           "fdi": {"bank": "longitudinal", "thresholds": {"elevator": 0.00174, "thrust": 8217.0}}}   # the observer
     sc = parse_scenario(raw, "b747_match")
     summary = run_scenario(sc, str(tmp_path), fmu_dir=fmu_dir, progress=False)
     assert summary["status"] == "completed" and not summary["false_alarms"]

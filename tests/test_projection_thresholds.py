@@ -115,7 +115,8 @@ def test_projection_campaigns_are_held_out_and_large_enough():
         for r in (raw, ref):
             for k in ("name", "base_seed", "runs"):
                 r.pop(k)
-            r["fdi"].pop("bank", None)
+            for k in ("bank", "threshold_rule", "design_false_alarms_per_hour"):   # the bank and its design rule
+                r["fdi"].pop(k, None)
         assert raw == ref, a
 
 
@@ -161,7 +162,15 @@ def test_committed_projection_thresholds_are_what_their_design_campaign_gives(ai
     for c, e in doc["channels"].items():
         row = [r for r in prov["candidates"][c] if r["window_s"] == e["window"]]
         assert len(row) == 1 and row[0]["threshold"] == e["threshold"], c
-        # the threshold is the largest fault-free rms of the design runs over the turbulence levels
-        assert e["threshold"] == max(row[0]["fault_free_peak_by_turbulence"].values()), c
+        largest = max(row[0]["fault_free_peak_by_turbulence"].values())
+        if prov.get("threshold_rule", "max") == "tail":
+            # the tail fit's level, never below the largest fault-free rms of the design runs
+            fit = row[0]["tail"]
+            assert fit["largest_peak"] == largest and fit["rate_per_hour"] == pytest.approx(
+                prov["design_false_alarms_per_hour"] / len(doc["channels"]), rel=1e-12), c
+            assert e["threshold"] == max(fit["extrapolated"], largest), c
+        else:
+            # the threshold is the largest fault-free rms of the design runs over the turbulence levels
+            assert e["threshold"] == largest, c
     evaluation = load_campaign(os.path.join(CAMPAIGNS, f"thresholds_{aircraft}_{kind}_evaluation.toml"))
     check_disjoint(design, evaluation)

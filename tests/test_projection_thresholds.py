@@ -174,3 +174,29 @@ def test_committed_projection_thresholds_are_what_their_design_campaign_gives(ai
             assert e["threshold"] == largest, c
     evaluation = load_campaign(os.path.join(CAMPAIGNS, f"thresholds_{aircraft}_{kind}_evaluation.toml"))
     check_disjoint(design, evaluation)
+
+
+@pytest.mark.parametrize("profile", ["default", "calm"])
+def test_the_candidate_script_prints_each_committed_files_choice(profile):
+    """scripts/threshold_candidates.py (the docs' candidate tables) on each committed projection file: one row
+    per residual and candidate window, the chosen window marked, its threshold the file's (4 significant
+    digits); a file that is not a thresholds file is one line, exit 2."""
+    from fmus.components import threshold_profile_path
+    for aircraft in ("faser", "b747"):
+        path = threshold_profile_path(profile, aircraft, "projection")
+        doc = json.load(open(path))
+        proc = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "threshold_candidates.py"), path],
+                              capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=REPO))
+        assert proc.returncode == 0, proc.stderr
+        rows = [line.split("|")[1:-1] for line in proc.stdout.splitlines() if line.startswith("| ") and
+                not line.startswith("| residual")]
+        rows = [[cell.strip() for cell in r] for r in rows]
+        for c, e in doc["channels"].items():
+            mine = [r for r in rows if r[0] == c]
+            assert len(mine) == len(doc["provenance"]["candidates"][c])
+            chosen = [r for r in mine if r[1].endswith("*")]
+            assert len(chosen) == 1 and float(chosen[0][1][:-1]) == e["window"], (aircraft, c)
+            assert float(chosen[0][2]) == pytest.approx(e["threshold"], rel=1e-3), (aircraft, c)
+    proc = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "threshold_candidates.py"),
+                           os.path.join(REPO, "README.md")], capture_output=True, text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr

@@ -1,7 +1,8 @@
 """The FMU variable tables of ``docs/fmu-variables.md``, generated from the component specs and the built FMUs.
 
-The table of components comes from :data:`fmus.components.FMU_SPECS` (key, model identifier, slave script,
-description); each FMU's variables (name, unit, causality, counts) from the model description the build
+The table of components comes from :data:`fmus.components.FMU_SPECS` and
+:data:`fmus.components.OPTIONAL_SPECS` (key, model identifier, slave script, description: an optional FMU is
+tabulated for the aircraft whose default build makes it, "not built" for the others); each FMU's variables (name, unit, causality, counts) from the model description the build
 wrote into it. ``tests/test_docs.py`` fails when the docs differ from what this prints for the FMUs the
 tests build.
 
@@ -47,27 +48,30 @@ def _names(vs):
 
 def tables(fmu_dirs):
     """The generated block (markers included) for the FMU folders ``fmu_dirs`` (FASER's first)."""
-    from fmus.components import FMU_SPECS
+    from fmus.components import FMU_SPECS, OPTIONAL_SPECS
+    specs = list(FMU_SPECS) + list(OPTIONAL_SPECS)
     by_aircraft = {}
     for d in fmu_dirs:
         by_aircraft[_aircraft_of(d)] = {spec.key: variables(os.path.join(d, spec.model_identifier + ".fmu"))
-                                        for spec in FMU_SPECS
+                                        for spec in specs
                                         if os.path.exists(os.path.join(d, spec.model_identifier + ".fmu"))}
     aircraft = list(by_aircraft)
     head = " | ".join(f"{AIRCRAFT_NAMES.get(a, a)}: parameters / inputs / outputs" for a in aircraft)
     lines = [BEGIN, "",
-             f"Generated from `fmus/components.py` (`FMU_SPECS`) and the model descriptions of the built FMUs "
+             f"Generated from `fmus/components.py` (`FMU_SPECS`, `OPTIONAL_SPECS`) and the model descriptions of the built FMUs "
              f"({', '.join(f'{len(by_aircraft[a])} for {AIRCRAFT_NAMES.get(a, a)}' for a in aircraft)}).", "",
              f"| file | key | slave script / class | job | {head} |",
              "|---|---|---|---|" + "---|" * len(aircraft)]
-    for spec in FMU_SPECS:
+    for spec in specs:
         counts = []
         for a in aircraft:
             v = by_aircraft[a].get(spec.key)
             counts.append(" / ".join(str(len(v[c])) for c, _ in CAUSALITIES) if v else "not built")
         lines.append(f"| `{spec.model_identifier}.fmu` | `{spec.key}` | `{spec.script}` / `{spec.model_identifier}` "
                      f"| {spec.description} | " + " | ".join(counts) + " |")
-    for spec in FMU_SPECS:
+    for spec in specs:
+        if not any(spec.key in by_aircraft[a] for a in aircraft):
+            continue
         lines += ["", f"#### `{spec.model_identifier}` variables", ""]
         first = None
         for a in aircraft:

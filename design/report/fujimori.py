@@ -262,17 +262,29 @@ def check_closed_loop(ws):
                    numbers={k: {d: list(x) for d, x in v.items()} for k, v in rows.items()})
 
 
-def _responses(ws):
+def _designs(ws):
+    """{(aircraft, axis): the synthesised polytopic design of the aircraft's default region}, built once per
+    report run (the initial-condition and the time-varying checks fly the same designs)."""
     def compute():
-        from design.polytopic.design import DESIGNS, build_design
-        from design.polytopic.maps import initial_responses
         from design.flight.stability_derivatives import DEFAULT_REGIONS, faser_model
+        from design.polytopic.design import build_design
         out = {}
         for a in AIRCRAFT:
             model = faser_model() if a == "faser" else None
             for axis in ("longitudinal", "lateral"):
-                d = build_design(a, axis, DEFAULT_REGIONS[a], model=model)
-                r = initial_responses(d)
+                out[(a, axis)] = build_design(a, axis, DEFAULT_REGIONS[a], model=model)
+        return out
+    return ws.memo("polytopic_designs", compute)
+
+
+def _responses(ws):
+    def compute():
+        from design.polytopic.design import DESIGNS
+        from design.polytopic.maps import initial_responses
+        out = {}
+        for a in AIRCRAFT:
+            for axis in ("longitudinal", "lateral"):
+                r = initial_responses(_designs(ws)[(a, axis)])
                 out[f"{a.upper()} {axis}"] = {
                     k: float(np.abs(r[k]["lpv"] - r[k]["design"]).max() / np.abs(r[k]["lpv"]).max())
                     for k in DESIGNS}
@@ -296,15 +308,11 @@ def check_figs789(ws):
 
 def _time_varying(ws):
     def compute():
-        from design.flight.stability_derivatives import DEFAULT_REGIONS, faser_model
-        from design.polytopic.design import build_design
         from design.polytopic.maps import time_varying_response
         out = {}
         for a in AIRCRAFT:
-            model = faser_model() if a == "faser" else None
             for axis in ("longitudinal", "lateral"):
-                d = build_design(a, axis, DEFAULT_REGIONS[a], model=model)
-                r = time_varying_response(d, "DSC")
+                r = time_varying_response(_designs(ws)[(a, axis)], "DSC")
                 out[f"{a.upper()} {axis}"] = {"final_ratio": r["final_ratio"], "peak_ratio": r["peak_ratio"],
                                               "t_final_s": float(r["t"][-1])}
         return out

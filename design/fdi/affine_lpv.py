@@ -140,7 +140,10 @@ def affine_eval(coeffs, rho):
     rho = np.asarray(rho, dtype=float).reshape(-1)
     if rho.size != coeffs.shape[0] - 1:
         raise ValueError(f"rho: expected {coeffs.shape[0] - 1} parameters, got {rho.size}")
-    return coeffs[0] + np.tensordot(rho, coeffs[1:], axes=1)
+    # the product np.tensordot(rho, coeffs[1:], axes=1) computes (the same numbers), without its set-up per call
+    # (the simulations call this per right-hand side)
+    flat = coeffs[1:].reshape(rho.size, coeffs[0].size)
+    return coeffs[0] + np.dot(rho.reshape(1, rho.size), flat).reshape(coeffs.shape[1:])
 
 
 def box_vertices(lo, hi):

@@ -32,6 +32,13 @@ def _python_fmu(name, aircraft):
     return os.path.join(built_fmus(aircraft), name + ".fmu")
 
 
+@pytest.fixture(scope="module")
+def sanitizer_objects(tmp_path_factory):
+    """A folder of sanitized objects kept by content for the module (fmus.fuzz.native.build_driver): the drivers of
+    the same FMU, and the sources every FMU shares, are compiled once, not once per test or sequence script."""
+    return str(tmp_path_factory.mktemp("sanitizer_objects"))
+
+
 def _vr(path, name):
     from fmpy import read_model_description
     return next(v.valueReference for v in read_model_description(path).modelVariables if v.name == name)
@@ -44,12 +51,12 @@ STEPS_747 = 12000
 
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
-def test_diverging_747_ends_in_discard_naming_the_state_under_sanitizers(fmi_version):
+def test_diverging_747_ends_in_discard_naming_the_state_under_sanitizers(fmi_version, sanitizer_objects):
     from fmus.fuzz.native import run_script
     path = _native_fmu("AircraftFmu", "aircraft", fmi_version, "b747")
     calls = [("I", 1), ("S", 0.0), ("E", ()), ("X", ()), ("SR", [(_vr(path, "thrust_cmd"), 0.0)])]
     calls += [("D", (k * 0.01, 0.01)) for k in range(STEPS_747)] + [("F", ())]
-    statuses, log, rc = run_script(path, calls, timeout=240)
+    statuses, log, rc = run_script(path, calls, timeout=240, object_cache=sanitizer_objects)
     assert rc == 0 and "Sanitizer" not in log and "runtime error" not in log, log[-3000:]
     steps = statuses[5:-1]
     first = next(k for k, s in enumerate(steps) if s != OK)
@@ -195,7 +202,8 @@ class Fmu:
 
 # ---------------------------------------------------------------------------------------------- point 2
 @pytest.mark.parametrize("fmi_version", [2, 3])
-def test_native_filter_bank_refuses_a_step_beyond_the_substep_bound_without_undefined_behaviour(fmi_version):
+def test_native_filter_bank_refuses_a_step_beyond_the_substep_bound_without_undefined_behaviour(fmi_version,
+                                                                                                 sanitizer_objects):
     """h = 1e12 and 1e7 s: Discard naming the bound, before any work (UBSan: no float-to-int overflow);
     h = 1 s (a few substeps) still steps."""
     from fmus.fuzz.native import run_script
@@ -203,7 +211,7 @@ def test_native_filter_bank_refuses_a_step_beyond_the_substep_bound_without_unde
     for h in (1e12, 1e7):
         started = time.process_time()
         statuses, log, rc = run_script(path, [("I", 1), ("S", 0.0), ("E", ()), ("X", ()), ("D", (0.0, h)),
-                                              ("F", ())], timeout=60)
+                                              ("F", ())], timeout=60, object_cache=sanitizer_objects)
         assert rc == 0 and "runtime error" not in log and "Sanitizer" not in log, log[-2000:]
         assert statuses[4] == DISCARD, statuses
         assert "more than the bound 100000; use a smaller communication step" in log, log
@@ -481,19 +489,20 @@ NATIVE_SEQUENCES, PYTHONFMU_SEQUENCES, SEED = 200, 8, 22
 
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
-def test_fuzzer_finds_nothing_in_the_native_fmus_under_sanitizers(fmi_version):
+def test_fuzzer_finds_nothing_in_the_native_fmus_under_sanitizers(fmi_version, sanitizer_objects):
     """Every native FMU of the FMI version: NATIVE_SEQUENCES random call sequences through the
     ASan+UBSan driver: no sanitizer report, crash, hang or status the state machine forbids; and the
     sequences reach every kind of outcome (steps that succeed, are discarded and are refused)."""
     from fmus.fuzz import fuzz_folder
-    reports = fuzz_folder(built_native_fmus(fmi_version), NATIVE_SEQUENCES, SEED, log=None)
+    reports = fuzz_folder(built_native_fmus(fmi_version), NATIVE_SEQUENCES, SEED, log=None,
+                          object_cache=sanitizer_objects)
     assert len(reports) == len(FMU_NAMES)
     for r in reports:
         assert r["findings"] == [], (r["fmu"], r["findings"], r.get("reproducer", "")[:3000])
         assert r["statuses"].get(OK, 0) > 0 and r["statuses"].get(ERROR, 0) > 0, r
 
 
-def test_fuzzer_reports_a_sanitizer_finding_with_a_reproducer(tmp_path):
+def test_fuzzer_reports_a_sanitizer_finding_with_a_reproducer(tmp_path, sanitizer_objects):
     """The fuzzer itself: an FMU whose doStep writes out of bounds is reported, with the sequence."""
     from fmus.fuzz.native import fuzz_native_fmu
     src = os.path.join(built_native_fmus(2), "HinfControllerFmu.fmu")
@@ -507,7 +516,7 @@ def test_fuzzer_reports_a_sanitizer_finding_with_a_reproducer(tmp_path):
                                     b"    status = rt_check_real_inputs(inst, t);")
                 assert b"probe" in data
             zout.writestr(item, data)
-    report = fuzz_native_fmu(str(bad), 50, SEED)
+    report = fuzz_native_fmu(str(bad), 50, SEED, object_cache=sanitizer_objects)   # its runtime.c: compiled anew
     finding = report["findings"][0] if report["findings"] else ""
     assert "out of bounds" in finding or "stack-buffer-overflow" in finding, report["findings"]
     assert report["reproducer"].startswith("I ")

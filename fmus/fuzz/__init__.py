@@ -22,10 +22,11 @@ def is_native(path):
         "resources/slavemodule.txt" not in names
 
 
-def fuzz_folder(fmu_dir, sequences, seed, timeout=10.0, log=print):
+def fuzz_folder(fmu_dir, sequences, seed, timeout=10.0, log=print, object_cache=None):
     """Fuzz every ``*.fmu`` in ``fmu_dir``; returns the list of reports (see fmus.fuzz.native.fuzz_native_fmu).
 
-    The seed of FMU i (sorted by file name) is ``seed + i``.
+    The seed of FMU i (sorted by file name) is ``seed + i``. ``object_cache``: a folder for the sanitized
+    objects (:func:`fmus.fuzz.native.build_driver`), shared with other passes; default a temporary one.
     """
     from fmus.fuzz.native import fuzz_native_fmu
     from fmus.fuzz.python_fmus import fuzz_pythonfmu_fmu
@@ -33,7 +34,8 @@ def fuzz_folder(fmu_dir, sequences, seed, timeout=10.0, log=print):
     if not paths:
         raise ValueError(f"--fmus: no .fmu files in {fmu_dir}")
     reports = []
-    with tempfile.TemporaryDirectory(prefix="fuzz_objects_") as cache:
+    with tempfile.TemporaryDirectory(prefix="fuzz_objects_") as scratch:
+        cache = object_cache or scratch
         for i, path in enumerate(paths):
             if is_native(path):
                 report = fuzz_native_fmu(path, sequences, seed + i, timeout=timeout, object_cache=cache)

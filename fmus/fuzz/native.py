@@ -39,9 +39,10 @@ def _compile(cmd, cwd):
 def build_driver(unzipped, out, object_cache=None):
     """Compile the sanitized driver of the FMU extracted in ``unzipped`` into ``out``; returns the FMI version.
 
-    ``object_cache``: a folder where the objects of sources that do not include the FMU's generated
-    ``model_data.h`` (runtime, plant, FMI API, driver: the same in every FMU) are kept by content, so that a
-    pass over many FMUs compiles them once.
+    ``object_cache``: a folder where the objects are kept by content (the compiler flags, the source and the
+    headers it may include), so that a pass over many FMUs compiles once the sources that do not include the
+    FMU's generated ``model_data.h`` (runtime, plant, FMI API, driver: the same in every FMU), and a second
+    driver of the same FMU compiles nothing.
     """
     cc = os.environ.get("CC", "cc")
     version, files = fmu_sources(unzipped)
@@ -53,10 +54,11 @@ def build_driver(unzipped, out, object_cache=None):
         with open(path, "rb") as fh:
             text = fh.read()
         key = None
-        if object_cache is not None and b"model_data.h" not in text:
-            headers = b"".join(open(os.path.join(src, h), "rb").read() for h in sorted(os.listdir(src))
-                               if h.endswith(".h") and h != "model_data.h")
-            key = hashlib.sha256(" ".join(flags).encode() + text + headers).hexdigest()[:24]
+        if object_cache is not None:
+            own = b"model_data.h" in text       # the FMU's own object: its generated header is part of the key
+            headers = b"".join(h.encode() + b"\0" + open(os.path.join(src, h), "rb").read()
+                               for h in sorted(os.listdir(src)) if h.endswith(".h") and (own or h != "model_data.h"))
+            key = hashlib.sha256(b"\0".join((cc.encode(), " ".join(flags).encode(), text, headers))).hexdigest()[:24]
             cached = os.path.join(object_cache, key + ".o")
             if os.path.exists(cached):
                 objects.append(cached)
@@ -148,9 +150,9 @@ def fuzz_native_fmu(path, sequences, seed, timeout=10.0, batch=None, object_cach
     return report
 
 
-def run_script(path, calls, timeout=60.0, log=True, workdir=None):
+def run_script(path, calls, timeout=60.0, log=True, workdir=None, object_cache=None):
     """Run one call sequence (a list of (op, args), see fmus.fuzz.sequences) on the native FMU at ``path``
-    through its sanitized driver.
+    through its sanitized driver (``object_cache``: see :func:`build_driver`).
 
     Returns
     -------
@@ -162,7 +164,7 @@ def run_script(path, calls, timeout=60.0, log=True, workdir=None):
         with zipfile.ZipFile(path) as z:
             z.extractall(tmp)
         exe = os.path.join(tmp, "driver")
-        build_driver(tmp, exe)
+        build_driver(tmp, exe, object_cache)
         env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
         proc = subprocess.run([exe, str(int(timeout)), "log" if log else "quiet"], input="\n".join(lines) + "\n",
                               capture_output=True, text=True, env=env, timeout=timeout + 30)

@@ -119,8 +119,12 @@ class RssSampler(threading.Thread):
             self.stop.wait(self.period)
 
 
-def campaign(raw, out_dir, fmu_dir, workers, runs, log=None):
-    """Run a campaign; (wall s, statistics, rows table, worker processor s, log)."""
+def campaign(raw, out_dir, fmu_dir, workers, runs, log=None, columns=()):
+    """Run a campaign; (wall s, statistics, rows table of ``columns`` (None without any), log).
+
+    Only the columns a part needs are read back, after the command: the whole table of a 100 000-run campaign
+    is about 230 MB of Arrow buffers (2.3 kB a row, most of it the ROC lists), which is the benchmark's, not the
+    command's."""
     from harness.campaign import read_runs, run_campaign
     shutil.rmtree(out_dir, ignore_errors=True)
     os.makedirs(out_dir)
@@ -129,7 +133,7 @@ def campaign(raw, out_dir, fmu_dir, workers, runs, log=None):
     t0 = time.perf_counter()
     stats = run_campaign(path, out_dir, workers=workers, runs=runs, fmu_dir=fmu_dir, progress=False, log=log)
     wall = time.perf_counter() - t0
-    return wall, stats, read_runs(out_dir), log
+    return wall, stats, read_runs(out_dir, list(columns)) if columns else None, log
 
 
 def part_overhead(args):
@@ -158,7 +162,8 @@ def part_overhead(args):
           f"({stepc1 * 1e3:5.1f} stepping): overhead {(cpu1 / n - stepc1) * 1e3:5.1f} ms processor")
     cpu0 = _children_cpu()
     wall, stats, table, _ = campaign(raw, os.path.join(args.output, "overhead"), args.fmus, args.workers,
-                                     args.overhead_runs)
+                                     args.overhead_runs,
+                                     columns=("run_id", "stepping_s", "stepping_cpu_s", "wall_time_s", "cpu_time_s"))
     cpu = _children_cpu() - cpu0
     t = table.to_pydict()
     runs = len(t["run_id"])
@@ -178,6 +183,12 @@ def part_overhead(args):
     print(f"  in the workers, a run's own processor time {task_cpu * 1e3:5.1f} ms, its stepping {stepc * 1e3:5.1f} ms: "
           f"OVERHEAD {(task_cpu - stepc) * 1e3:5.1f} ms processor per run beyond the stepping (target <= 25 ms); "
           f"the workers' other processor time (start-up, Dask) {(cpu / runs - task_cpu) * 1e3:5.1f} ms per run")
+
+
+def _maxrss_mb():
+    """The maximum resident set size of this process so far (MB; what `time -v` prints for it)."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _children_cpu():
@@ -208,7 +219,7 @@ def part_throughput(args):
     single_cpu = float(np.median([r["simulated_s"] / r["stepping_cpu_s"] for r in singles]))
     cpu0 = _children_cpu()
     wall, stats, table, _ = campaign(raw, os.path.join(args.output, "throughput"), args.fmus, args.workers,
-                                     args.throughput_runs)
+                                     args.throughput_runs, columns=("simulated_s", "cpu_time_s", "stepping_cpu_s"))
     cpu = _children_cpu() - cpu0
     simulated = float(np.nansum(np.asarray(table.column("simulated_s").to_pylist(), dtype=float)))
     agg = simulated / wall
@@ -265,11 +276,16 @@ def part_memory(args):
 
     def at(frac):
         return next((m for n, m in s if n >= frac * args.memory_runs), s[-1][1])
+    running = [m for n, m in s if n < stats["runs"]]
+    end = [m for n, m in s if n >= stats["runs"]]       # every run written: the statistics and plots
     files = len(os.listdir(os.path.join(out, "runs.parquet")))
     print(f"\n[memory] {stats['runs']} runs of {args.memory_stop_time:g} s on {args.workers} workers: {wall:6.1f} s, "
           f"{stats['runs'] / wall:6.1f} runs/s, {files} dataset files")
     print(f"  client resident memory: peak {peak:6.0f} MB (target < 500 MB); at 10 % of the runs {at(0.1):5.0f} MB, "
           f"50 % {at(0.5):5.0f} MB, 100 % {at(1.0):5.0f} MB, after the statistics {s[-1][1]:5.0f} MB")
+    print(f"  by phase: running peak {max(running, default=float('nan')):6.0f} MB, end phase (cluster closed, statistics and plots "
+          f"from the dataset) peak {max(end, default=float('nan')):6.0f} MB ({len(end)} samples); maximum resident "
+          f"set of this process {_maxrss_mb():6.0f} MB")
     print(f"  processor time: workers {cpu:6.0f} s ({cpu / stats['runs'] * 1e3:5.1f} ms per run), client {own:6.0f} s")
     # the client's growth while the runs come in: a straight line through the samples from 10 % of the runs to
     # the last one before the statistics, extrapolated to 100 000 runs (the statistics' peak added on top)

@@ -293,7 +293,10 @@ def run_batches(out_dir, columns=None, residuals=None, batch_size=16384, max_run
             wanted = columns if columns is not None else (sch.names if sch is not None else pf.schema_arrow.names)
             read = [c for c in wanted if c in present]
             extra = max_run_id is not None and "run_id" not in read
-            for batch in pf.iter_batches(batch_size=batch_size, columns=read + ["run_id"] * extra):
+            # one thread: Arrow's reader threads keep buffers of their own (about 15 MB more resident memory on
+            # a 100 000-row dataset, measured) and the files of a campaign are small
+            for batch in pf.iter_batches(batch_size=batch_size, columns=read + ["run_id"] * extra,
+                                         use_threads=False):
                 if max_run_id is not None:
                     batch = batch.filter(pc.less(batch.column("run_id"), max_run_id))
                     if extra:

@@ -23,7 +23,9 @@ on a LocalCluster of ``--workers`` single-thread processes, the FMUs of
   aggregate / (workers x single-run speed). Also from processor time.
 * **memory**: ``--memory-runs`` runs of ``--memory-stop-time`` s; the
   client's resident memory (this process: the client and its statistics)
-  sampled every 0.5 s: peak, and at 10 %, 50 % and 100 % of the runs.
+  sampled every 0.5 s (also written as they come to ``OUTPUT/memory_rss.csv``: seconds, runs
+  written, MB): peak, and at 10 %, 50 % and 100 % of the runs; the peaks of the running phase and of
+  the end phase (every run written: the statistics and plots), and the maximum resident set.
   ``--memory-rows N``: then the rows copied under new run ids up to N and
   the command run again on that dataset (resume: reads the ids, nothing to
   do, the statistics in chunks): the client's peak memory at N rows, when
@@ -99,10 +101,10 @@ class StampedLog:
 class RssSampler(threading.Thread):
     """This process's resident memory (MB) every ``period`` s, with the runs written so far."""
 
-    def __init__(self, out_dir, period=0.5):
+    def __init__(self, out_dir, period=0.5, record=None):
         super().__init__(daemon=True)
         import psutil
-        self.proc, self.out_dir, self.period = psutil.Process(), out_dir, period
+        self.proc, self.out_dir, self.period, self.record = psutil.Process(), out_dir, period, record
         self.samples, self.stop = [], threading.Event()
 
     def runs_written(self):
@@ -114,9 +116,18 @@ class RssSampler(threading.Thread):
         return total
 
     def run(self):
-        while not self.stop.is_set():
-            self.samples.append((self.runs_written(), self.proc.memory_info().rss / 2 ** 20))
-            self.stop.wait(self.period)
+        t0 = time.perf_counter()
+        fh = open(self.record, "w") if self.record else None       # the samples as they come (s, runs, MB)
+        try:
+            while not self.stop.is_set():
+                self.samples.append((self.runs_written(), self.proc.memory_info().rss / 2 ** 20))
+                if fh is not None:
+                    fh.write(f"{time.perf_counter() - t0:.1f},{self.samples[-1][0]},{self.samples[-1][1]:.1f}\n")
+                    fh.flush()
+                self.stop.wait(self.period)
+        finally:
+            if fh is not None:
+                fh.close()
 
 
 def campaign(raw, out_dir, fmu_dir, workers, runs, log=None, columns=()):
@@ -264,7 +275,7 @@ def part_memory(args):
                   sample={"onset": {"uniform": [0.0, args.memory_stop_time / 2]}})
     out = os.path.join(args.output, "memory")
     shutil.rmtree(out, ignore_errors=True)          # before the sampler counts the runs written
-    sampler = RssSampler(out)
+    sampler = RssSampler(out, record=out + "_rss.csv")
     sampler.start()
     cpu0, own0 = _children_cpu(), time.process_time()
     wall, stats, _, _ = campaign(raw, out, args.fmus, args.workers, args.memory_runs)

@@ -94,6 +94,33 @@ def _list_matrix(column, width):
     return np.asarray(values.to_numpy(zero_copy_only=False), dtype=float).reshape(-1, width)
 
 
+class _ExactSum:
+    """The correctly rounded sum of the floats added (Shewchuk's partials, as :func:`math.fsum`): the same
+    whatever the chunks the values come in, so the streamed statistics do not depend on the batch size."""
+
+    def __init__(self):
+        self.partials = []
+
+    def add(self, values):
+        partials = self.partials
+        for x in np.asarray(values, dtype=float).tolist():
+            i = 0
+            for y in partials:
+                if abs(x) < abs(y):
+                    x, y = y, x
+                hi = x + y
+                lo = y - (hi - x)
+                if lo:
+                    partials[i] = lo
+                    i += 1
+                x = hi
+            partials[i:] = [x]
+
+    @property
+    def value(self):
+        return math.fsum(self.partials)
+
+
 class _Accumulator:
     """Sums and counts of the statistics, added one chunk of rows (an Arrow record batch) at a time."""
 
@@ -102,13 +129,13 @@ class _Accumulator:
         self.grids = {ch: np.asarray(meta["threshold_grid"][ch], dtype=float) for ch in self.residuals}
         self.runs = self.completed = self.failed = 0
         self.failures = []
-        self.seconds = 0.0
+        self.seconds = _ExactSum()
         self.false_alarms = self.runs_with_false_alarm = 0
         self.groups = {}                # (channel, kind) -> [runs, detected, isolated, [delay arrays]]
         self.level_groups = {}          # (channel, kind, turbulence) -> the same
-        self.levels = {}                # turbulence -> [seconds, false alarms, runs with a false alarm]
+        self.levels = {}                # turbulence -> [seconds (_ExactSum), false alarms, runs with a false alarm]
         self.confusion = {}             # (true channel, identified) -> count
-        self.roc = {ch: {"counts": np.zeros(g.size), "nominal_s": 0.0, "faulty": 0, "above": np.zeros(g.size)}
+        self.roc = {ch: {"counts": np.zeros(g.size), "nominal_s": _ExactSum(), "faulty": 0, "above": np.zeros(g.size)}
                     for ch, g in self.grids.items()}
 
     def add(self, batch):
@@ -133,15 +160,15 @@ class _Accumulator:
                for name in ("simulated_s", "false_alarms", "fault_channel", "fault_kind", "identified")}
         level = np.array(["none" if v is None else v for v in done.column("turbulence").to_pylist()], dtype=object) \
             if "turbulence" in done.column_names else np.full(done.num_rows, "none", dtype=object)
-        self.seconds += float(np.sum(col["simulated_s"]))
+        self.seconds.add(col["simulated_s"])
         fa = np.asarray(col["false_alarms"], dtype=np.int64)
         self.false_alarms += int(fa.sum())
         self.runs_with_false_alarm += int(np.count_nonzero(fa > 0))
         seconds = np.asarray(col["simulated_s"], dtype=float)
         for lv in set(level.tolist()):
             m = level == lv
-            acc = self.levels.setdefault(lv, [0.0, 0, 0])
-            acc[0] += float(seconds[m].sum())
+            acc = self.levels.setdefault(lv, [_ExactSum(), 0, 0])
+            acc[0].add(seconds[m])
             acc[1] += int(fa[m].sum())
             acc[2] += int(np.count_nonzero(fa[m] > 0))
         channel = np.asarray(col["fault_channel"], dtype=object)
@@ -175,7 +202,7 @@ class _Accumulator:
             sub = done.filter(pa_array(has))
             acc = self.roc[ch]
             acc["counts"] += _list_matrix(sub.column(name), grid.size).sum(axis=0)
-            acc["nominal_s"] += float(np.sum(sub.column(f"nominal_s.{ch}").to_numpy(zero_copy_only=False)))
+            acc["nominal_s"].add(sub.column(f"nominal_s.{ch}").to_numpy(zero_copy_only=False))
             mine = np.isin(channel[has], ch.split(GROUP_SEPARATOR))      # a group residual: any of its channels
             if mine.any():
                 wmax = np.asarray(sub.column(f"window_max.{ch}").to_numpy(zero_copy_only=False), dtype=float)[mine]
@@ -210,7 +237,7 @@ def compute_statistics(read_batches, meta):
     per_ch = [f"{k}.{ch}" for ch in acc.residuals for k in ("false_alarms", "nominal_s", "window_max")]
     for batch in read_batches(list(STAT_COLUMNS) + per_ch):
         acc.add(batch)
-    hours = acc.seconds / 3600.0
+    hours = acc.seconds.value / 3600.0
     stats = {"campaign": meta["name"], "runs": acc.runs, "completed": acc.completed, "failed": acc.failed,
              "failures": acc.failures, "flight_hours": hours, "thresholds": meta["thresholds"],
              "target_false_alarms_per_hour": meta["target_false_alarms_per_hour"]}
@@ -228,7 +255,7 @@ def compute_statistics(read_batches, meta):
         for (ch, kind, lv), (n, det, iso, _) in sorted(acc.level_groups.items())]
     by_level = {}
     for lv, (sec, count, with_fa) in sorted(acc.levels.items()):
-        h = sec / 3600.0
+        h = sec.value / 3600.0
         lo, hi = poisson_rate_interval(count, h)
         by_level[lv] = {"flight_hours": h, "count": count, "per_flight_hour": count / h if h > 0 else None,
                         "interval_95_per_flight_hour": [lo, hi],
@@ -250,7 +277,7 @@ def compute_statistics(read_batches, meta):
     target = meta["target_false_alarms_per_hour"]
     for ch in acc.residuals:
         grid, r = acc.grids[ch], acc.roc[ch]
-        nominal_h = r["nominal_s"] / 3600.0
+        nominal_h = r["nominal_s"].value / 3600.0
         rate = r["counts"] / nominal_h if nominal_h > 0 else np.full(grid.size, np.nan)
         pd = r["above"] / r["faulty"] if r["faulty"] else np.full(grid.size, np.nan)
         entry = {"thresholds": grid.tolist(), "false_alarms_per_hour": rate.tolist(),

@@ -29,7 +29,7 @@ def campaign_rows():
     raw["sample"]["speed"] = {"choices": [25.0, 24.0, 23.0, 26.0, 3.0]}
     raw["sample"]["turbulence"] = {"choices": ["none", "light", "moderate"]}
     raw["fdi"]["thresholds"] = {"elevator": 1e-3, "thrust": 1.0}
-    raw["fdi"]["target_false_alarms_per_hour"] = 1000.0       # 3 s runs: a threshold inside the grid meets it
+    raw["fdi"]["target_false_alarms_per_hour"] = 1e4    # 3 s runs: a threshold inside both grids meets it
     c = parse_campaign(raw)
     used = {ch: c.thresholds.get(ch, t) for ch, t in campaign_residuals(folder).items()}
     grids = {ch: g.tolist() for ch, g in threshold_grid(c, used).items()}

@@ -1,8 +1,9 @@
 """Campaign benchmark (issue 25): per-run overhead, parallel efficiency, client memory, the start estimate.
 
     PYTHONPATH=. .venv/bin/python benchmarks/campaign.py [--fmus build/native] [--workers 2]
-        [--parts overhead,throughput,memory,estimate] [--overhead-runs 3000] [--throughput-runs 600]
-        [--memory-runs 100000] [--memory-stop-time 0.02] [-o build/bench_campaign]
+        [--parts overhead,throughput,memory,estimate,endphase] [--overhead-runs 3000] [--throughput-runs 600]
+        [--memory-runs 100000] [--memory-stop-time 0.02] [--end-rows 20000,100000] [--end-from DIR]
+        [-o build/bench_campaign]
 
 Every figure comes from real campaigns (:func:`harness.campaign.run_campaign`
 on a LocalCluster of ``--workers`` single-thread processes, the FMUs of
@@ -30,6 +31,12 @@ on a LocalCluster of ``--workers`` single-thread processes, the FMUs of
   the command run again on that dataset (resume: reads the ids, nothing to
   do, the statistics in chunks): the client's peak memory at N rows, when
   the machine is too busy to run N real runs in the time at hand.
+* **endphase**: the end phase alone, whose memory must not grow with the
+  number of rows: the command run again on a finished campaign folder of
+  ``--end-rows`` rows (a real campaign's rows, ``--end-from``, default the
+  memory part's; copied under new run ids past its own count), in a fresh
+  process each: resident memory after importing harness.campaign, peak,
+  maximum resident set, and the peak's growth per 100 000 rows.
 * **estimate**: the example campaign as it is (40 runs of 60 s): the
   estimate the command prints at the start against the measured time from
   that line to the last run written, and the whole command.
@@ -347,6 +354,85 @@ def replicated_resume(args, raw, out, runs):
           f"{max(m for _, m in sampler.samples):6.0f} MB (at the start {sampler.samples[0][1]:5.0f} MB)")
 
 
+def part_endphase(args):
+    """The end phase alone (the command run again on a finished campaign's folder: nothing to do, the
+    statistics and plots from the dataset) on ``--end-rows`` rows, each in a fresh process: its resident
+    memory after the imports, its peak, its maximum resident set. The rows are a real campaign's (``--end-from``,
+    default the memory part's folder), taken in order or copied under new run ids up to the count."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+    from harness.campaign import dataset_files
+    src = args.end_from or os.path.join(args.output, "memory")
+    files = dataset_files(src)
+    if not files:
+        raise SystemExit(f"--end-from: {src} holds no runs dataset (run --parts memory first, or name a campaign folder)")
+    with open(os.path.join(src, "campaign.json")) as fh:
+        meta = json.load(fh)
+    runs = sum(pq.ParquetFile(f).metadata.num_rows for f in files)
+    print(f"\n[endphase] the end phase alone, in a fresh process each, on rows of {src} ({runs} rows, "
+          f"{len(files)} files)")
+    print("  | rows | files | resident after importing harness.campaign, MB | peak in the end phase, MB | growth, MB | maximum resident set, MB | wall, s |")
+    print("  |---|---|---|---|---|---|---|")
+    results = []
+    for n in [int(x) for x in args.end_rows.split(",")]:
+        big = os.path.join(args.output, f"endphase_{n}")
+        shutil.rmtree(big, ignore_errors=True)
+        os.makedirs(os.path.join(big, "runs.parquet"))
+        shutil.copy(os.path.join(src, "campaign.json"), big)
+        written, k, parts = 0, 0, 0
+        while written < n:
+            for f in files:
+                if written >= n:
+                    break
+                t = pq.read_table(f)
+                t = t.slice(0, n - written)
+                ids = pc.add(t.column("run_id"), pa.scalar(k * runs, pa.int64()))
+                t = t.set_column(t.schema.get_field_index("run_id"), "run_id", ids)
+                pq.write_table(t, os.path.join(big, "runs.parquet", f"part-{k:04d}-{parts:05d}.parquet"))
+                written, parts = written + t.num_rows, parts + 1
+            k += 1
+        path = write_campaign(big + ".toml", meta["campaign"])
+        import subprocess
+        env = dict(os.environ, PYTHONPATH=REPO)
+        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--end-child", big, "--end-toml", path,
+                              "--fmus", args.fmus, "--end-count", str(n)], env=env, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"endphase child failed: {out.stderr.strip().splitlines()[-1:]}")
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        results.append((n, r))
+        print(f"  | {n:,} | {parts} | {r['base_mb']:.0f} | {r['peak_mb']:.0f} | {r['peak_mb'] - r['base_mb']:+.0f} | "
+              f"{r['maxrss_mb']:.0f} | {r['wall_s']:.1f} |", flush=True)
+    if len(results) >= 2:
+        (n0, r0), (n1, r1) = results[0], results[-1]
+        slope = (r1["peak_mb"] - r0["peak_mb"]) / (n1 - n0) * 1e5
+        print(f"  end-phase peak from {n0:,} to {n1:,} rows: {slope:+.1f} MB per 100 000 rows")
+
+
+def _end_child(args):
+    """(child of part_endphase) run the command again on a finished folder; print one JSON line of its memory."""
+    from harness.campaign import run_campaign
+    import psutil
+    proc = psutil.Process()
+    base = proc.memory_info().rss / 2 ** 20
+    peak, stop = [base], threading.Event()
+
+    def sample():
+        while not stop.is_set():
+            peak[0] = max(peak[0], proc.memory_info().rss / 2 ** 20)
+            stop.wait(0.02)
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    t0 = time.perf_counter()
+    stats = run_campaign(args.end_toml, args.end_child, workers=1, runs=args.end_count, fmu_dir=args.fmus,
+                         progress=False, log=None)
+    wall = time.perf_counter() - t0
+    stop.set()
+    th.join()
+    assert stats["runs"] == args.end_count, stats["runs"]
+    print(json.dumps({"base_mb": base, "peak_mb": peak[0], "maxrss_mb": _maxrss_mb(), "wall_s": wall}))
+
+
 def part_estimate(args):
     from harness.campaign_file import load_campaign
     raw = json.loads(json.dumps(load_campaign(EXAMPLE).raw))
@@ -379,15 +465,24 @@ def main(argv=None):
     p.add_argument("--memory-stop-time", type=float, default=0.02)
     p.add_argument("--memory-rows", type=int, default=0,
                    help="also copy the memory part's rows up to this many run ids and time the client on them")
+    p.add_argument("--end-rows", default="20000,100000",
+                   help="endphase: the row counts to time the end phase on (comma-separated)")
+    p.add_argument("--end-from", default=None, help="endphase: the campaign folder whose rows are used "
+                   "(default OUTPUT/memory)")
+    p.add_argument("--end-child", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--end-toml", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--end-count", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", default=os.path.join(REPO, "build", "bench_campaign"))
     args = p.parse_args(argv)
     args.fmus = os.path.abspath(args.fmus)
+    if args.end_child:
+        return _end_child(args)
     os.makedirs(args.output, exist_ok=True)
     print(f"campaign benchmark: {args.workers} workers, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the start")
     for part in args.parts.split(","):
         {"overhead": part_overhead, "throughput": part_throughput, "memory": part_memory,
-         "estimate": part_estimate}[part](args)
+         "endphase": part_endphase, "estimate": part_estimate}[part](args)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 

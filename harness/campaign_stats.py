@@ -1,10 +1,17 @@
 """Statistics and plots of a campaign's runs table: :func:`write_statistics` (``DIR/statistics.json``).
 
 Computed from the rows of the ``runs.parquet/`` dataset alone (no rerun), read
-in chunks (Arrow record batches; twice: the second pass for the delays at
-the threshold meeting the target), so that memory stays flat however many
-runs a campaign has (the delays of detected faults, 8 bytes each, are kept
-for their medians and the box plot):
+in chunks (Arrow record batches of only the columns needed, one file at a
+time; twice: the second pass for the delays at the threshold meeting the
+target), so that memory stays flat however many runs a campaign has: kept
+are counters, per-residual sums over the threshold grid, and the delays of
+detected faults (8 bytes each, twice: per fault and per fault and
+turbulence level; and per residual at the threshold for the target), for
+their exact medians, percentiles and the box plot. Sums of floats (flight
+time, non-excused time) are correctly rounded (:class:`_ExactSum`, as
+:func:`math.fsum`), so the statistics are the same to the bit whatever the
+chunk size, and equal to one computation over the whole table
+(tests/test_campaign_stats.py):
 
 * per fault channel and kind: runs, detection probability, isolation rate,
   detection delays (mean, median, 90th percentile, max), at the runs'

@@ -204,9 +204,14 @@ def part_overhead(args):
 
 
 def _maxrss_mb():
-    """The maximum resident set size of this process so far (MB; what `time -v` prints for it)."""
-    import resource
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    """The maximum resident set size of this process so far (MB): VmHWM, the high-water mark of its own memory
+    (getrusage's ru_maxrss, which `time -v` prints, starts a child process at its parent's)."""
+    try:
+        with open("/proc/self/status") as fh:
+            return next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:")) / 1024.0
+    except (OSError, StopIteration):
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _children_cpu():

@@ -11,6 +11,14 @@ residual is not excused, other channels' faults included) by turbulence level an
 
 Writes ``OUT/run_<id>.png`` (each residual's alarm_rms over its threshold, the onset, the true fault) and
 ``OUT/peaks.png`` (largest fault-free statistic over threshold against trim speed and altitude).
+
+``--twin`` also re-flies each named fault run without its fault (its **fault-free twin**: the same seed, so the
+same turbulence and sensor noise sample for sample, the same trim, wind and model error) and the pair again in
+calm air, with and then without sensor noise, and prints each residual's peak statistic / threshold after the
+onset for the pair, the largest difference of the raw residuals, the flight condition after the onset and the
+elevator's fault signal (the nominal, saturated command minus the delivered deflection); ``OUT/twin_<id>.png``
+plots the pair. What it separates: a residual that the fault itself drives (cross-talk: the difference stays
+without turbulence and noise) from the fault-free floor of the flight (the twin peaks as high).
 """
 import argparse
 import os
@@ -77,6 +85,96 @@ def report_run(run_id, params, t, cols, summary, out_dir):
     plt.close(fig)
 
 
+def _flown(campaign, run_id, params, fmu_dir):
+    """(time, {column: series}, summary) of the campaign's run ``run_id`` flown with other ``params``."""
+    from harness.run import run_scenario
+    sampled = campaign.parameters
+    campaign.parameters = lambda i: params
+    try:
+        scenario, _ = campaign.scenario(run_id)
+    finally:
+        campaign.parameters = sampled
+    summary = run_scenario(scenario, None, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None,
+                           write_files=False, keep_result=True)
+    result = summary.pop("result")
+    return (np.asarray(result.time, dtype=float),
+            {c: np.asarray(result.column(c), dtype=float) for c in result.columns}, summary)
+
+
+def report_twin(campaign, run_id, fmu_dir, out_dir):
+    """The run against its fault-free twin, in its own weather and in calm air (see the module docstring)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from models.aircraft_data import load_aircraft
+    from models.plant import SURFACES
+    p = campaign.parameters(run_id)
+    if p["fault_channel"] == "none":
+        print(f"run {run_id}: fault-free, no twin")
+        return
+    data = load_aircraft(campaign.raw["aircraft"])
+    limit = float(data.surface_limits[SURFACES.index("elevator")] if data.surface_limits else data.surface_limit)
+    onset = p["onset"]
+    pairs = {}
+    for label, change in (("own weather", {}), ("calm air, noise", {"turbulence": "none"}),
+                          ("calm air, no noise", {"turbulence": "none", "noise": 0.0})):
+        q = dict(p, **change)
+        pairs[label] = (_flown(campaign, run_id, q, fmu_dir), _flown(campaign, run_id, dict(q, fault_channel="none"), fmu_dir))
+    for label, ((t, cf, sf), (_, c0, s0)) in pairs.items():
+        after = t >= onset
+        signal = np.clip(cf["elevator_cmd"], -limit, limit) - cf["delta_elevator"]
+        print(f"run {run_id} ({p['fault_channel']} {p['fault_kind']} from {onset:.2f} s), {label}: false alarms "
+              f"{len(sf['false_alarms'])} (twin {len(s0['false_alarms'])}); after the onset V {cf['V'][after].min():.1f}-"
+              f"{cf['V'][after].max():.1f} m/s (twin {c0['V'][after].min():.1f}-{c0['V'][after].max():.1f}), alpha "
+              f"{np.degrees(cf['alpha'][after]).min():.1f}-{np.degrees(cf['alpha'][after]).max():.1f} deg, "
+              f"schedule_clipped {cf['schedule_clipped'][after].max():.0f}, elevator command "
+              f"{cf['elevator_cmd'][after].min():.2f}-{cf['elevator_cmd'][after].max():.2f} rad (limit {limit:.3f}), "
+              f"elevator fault signal up to {np.abs(signal[after]).max():.3f} rad")
+        for key in sorted(k for k in cf if k.startswith("alarm_rms.")):
+            ch = key.split(".", 1)[1]
+            tau = sf["thresholds"][f"residual.{ch}"]
+            i, i0 = np.argmax(cf[key] * after), np.argmax(c0[key] * after)
+            diff = np.abs(cf[f"residual.{ch}"] - c0[f"residual.{ch}"])[after].max()
+            print(f"    {ch:28s} peak statistic / threshold after the onset: {cf[key][i] / tau:.3f} at {t[i]:.1f} s, "
+                  f"twin {c0[key][i0] / tau:.3f} at {t[i0]:.1f} s; largest raw residual difference {diff / tau:.3f} thresholds")
+    (t, cf, sf), (_, c0, s0) = pairs["own weather"]
+    lateral = [k for k in sorted(cf) if k.startswith("alarm_rms.") and ("aileron" in k or "rudder" in k)]
+    fig, axes = plt.subplots(len(lateral) + 3, 1, figsize=(9, 2.0 * (len(lateral) + 3)), sharex=True)
+    for ax, key in zip(axes, lateral):
+        tau = sf["thresholds"]["residual." + key.split(".", 1)[1]]
+        ax.plot(t, cf[key] / tau, lw=0.7, label="with the fault")
+        ax.plot(t, c0[key] / tau, lw=0.7, label="fault-free twin")
+        ax.axhline(1.0, color="r", lw=0.5)
+        ax.set_ylabel(key.split(".", 1)[1].replace("right_", "").replace("+left_aileron", "s")[:10] + " / tau", fontsize=7)
+        ax.legend(fontsize=6, loc="upper left")
+    ax = axes[len(lateral)]
+    ax.plot(t, cf["delta_elevator"], lw=0.7, label="delta_elevator")
+    ax.plot(t, np.clip(cf["elevator_cmd"], -limit, limit), lw=0.7, label="command, saturated")
+    ax.plot(t, c0["delta_elevator"], lw=0.5, label="twin delta_elevator")
+    ax.set_ylabel("rad", fontsize=7)
+    ax.legend(fontsize=6, loc="upper left")
+    ax = axes[len(lateral) + 1]
+    for k, lab in (("alpha", "alpha"), ("theta", "theta"), ("phi", "phi")):
+        ax.plot(t, np.degrees(cf[k]), lw=0.7, label=lab)
+        ax.plot(t, np.degrees(c0[k]), lw=0.4, ls=":", label="twin " + lab)
+    ax.set_ylabel("deg", fontsize=7)
+    ax.legend(fontsize=6, loc="upper left", ncol=3)
+    ax = axes[-1]
+    ax.plot(t, cf["V"], lw=0.7, label="V")
+    ax.plot(t, c0["V"], lw=0.5, label="twin V")
+    ax.plot(t, 20.0 + 10.0 * cf["wind.p"], lw=0.4, label="20 + 10 wind.p (rad/s)")
+    ax.set_ylabel("m/s", fontsize=7)
+    ax.set_xlabel("t (s)")
+    ax.legend(fontsize=6, loc="upper left")
+    for a_ in axes:
+        a_.axvline(onset, color="k", lw=0.8, ls="--")
+    fig.suptitle(f"run {run_id}: {p['fault_channel']} {p['fault_kind']} from {onset:.1f} s against its fault-free "
+                 "twin (same seed: same turbulence and noise)", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out_dir, f"twin_{run_id}.png"), dpi=90)
+    plt.close(fig)
+
+
 def report_peaks(campaign_dir, out_dir):
     import matplotlib
     matplotlib.use("Agg")
@@ -120,6 +218,7 @@ def main(argv=None):
     ap.add_argument("--campaign-dir", help="the campaign's output folder (runs table); its peaks by speed band")
     ap.add_argument("--fmus", default=os.path.join("build", "fmus"))
     ap.add_argument("--runs", default="", help="comma-separated run ids to re-fly")
+    ap.add_argument("--twin", action="store_true", help="also fly each named fault run's fault-free twin")
     ap.add_argument("-o", "--output", default=os.path.join("build", "false_alarm_check"))
     args = ap.parse_args(argv)
     from harness.campaign_file import CampaignError, load_campaign
@@ -132,6 +231,8 @@ def main(argv=None):
     os.makedirs(args.output, exist_ok=True)
     for i in ids:
         report_run(i, *refly(campaign, i, os.path.abspath(args.fmus)), args.output)
+        if args.twin:
+            report_twin(campaign, i, os.path.abspath(args.fmus), args.output)
     if args.campaign_dir:
         report_peaks(args.campaign_dir, args.output)
     return 0

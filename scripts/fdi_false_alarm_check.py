@@ -14,7 +14,8 @@ Writes ``OUT/run_<id>.png`` (each residual's alarm_rms over its threshold, the o
 
 ``--twin`` also re-flies each named fault run without its fault (its **fault-free twin**: the same seed, so the
 same turbulence and sensor noise sample for sample, the same trim, wind and model error) and the pair again in
-calm air, with and then without sensor noise, and prints each residual's peak statistic / threshold after the
+calm air, with and then without sensor noise (and, for a run with model error, with the nominal mass and
+aerodynamics, and each error alone), and prints each residual's peak statistic / threshold after the
 onset for the pair, the largest difference of the raw residuals, the flight condition after the onset and the
 elevator's fault signal (the nominal, saturated command minus the delivered deflection); ``OUT/twin_<id>.png``
 plots the pair. What it separates: a residual that the fault itself drives (cross-talk: the difference stays
@@ -116,8 +117,15 @@ def report_twin(campaign, run_id, fmu_dir, out_dir):
     limit = float(data.surface_limits[SURFACES.index("elevator")] if data.surface_limits else data.surface_limit)
     onset = p["onset"]
     pairs = {}
-    for label, change in (("own weather", {}), ("calm air, noise", {"turbulence": "none"}),
-                          ("calm air, no noise", {"turbulence": "none", "noise": 0.0})):
+    variants = [("own weather", {}), ("calm air, noise", {"turbulence": "none"}),
+                ("calm air, no noise", {"turbulence": "none", "noise": 0.0})]
+    if p.get("mass_scale", 1.0) != 1.0 or p.get("aero_scale", 1.0) != 1.0:     # the plant's model error apart
+        calm = {"turbulence": "none", "noise": 0.0}
+        variants += [("own weather, nominal mass and aerodynamics", {"mass_scale": 1.0, "aero_scale": 1.0}),
+                     ("calm air, no noise, nominal mass and aerodynamics", dict(calm, mass_scale=1.0, aero_scale=1.0)),
+                     ("calm air, no noise, the aerodynamics error only", dict(calm, mass_scale=1.0)),
+                     ("calm air, no noise, the mass error only", dict(calm, aero_scale=1.0))]
+    for label, change in variants:
         q = dict(p, **change)
         pairs[label] = (_flown(campaign, run_id, q, fmu_dir), _flown(campaign, run_id, dict(q, fault_channel="none"), fmu_dir))
     for label, ((t, cf, sf), (_, c0, s0)) in pairs.items():

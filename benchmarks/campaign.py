@@ -1,8 +1,9 @@
 """Campaign benchmark (issue 25): per-run overhead, parallel efficiency, client memory, the start estimate.
 
     PYTHONPATH=. .venv/bin/python benchmarks/campaign.py [--fmus build/native] [--workers 2]
-        [--parts overhead,throughput,memory,estimate] [--overhead-runs 3000] [--throughput-runs 600]
-        [--memory-runs 100000] [--memory-stop-time 0.02] [-o build/bench_campaign]
+        [--parts overhead,throughput,memory,estimate,endphase] [--overhead-runs 3000] [--throughput-runs 600]
+        [--memory-runs 100000] [--memory-stop-time 0.02] [--end-rows 20000,100000] [--end-from DIR]
+        [-o build/bench_campaign]
 
 Every figure comes from real campaigns (:func:`harness.campaign.run_campaign`
 on a LocalCluster of ``--workers`` single-thread processes, the FMUs of
@@ -23,11 +24,19 @@ on a LocalCluster of ``--workers`` single-thread processes, the FMUs of
   aggregate / (workers x single-run speed). Also from processor time.
 * **memory**: ``--memory-runs`` runs of ``--memory-stop-time`` s; the
   client's resident memory (this process: the client and its statistics)
-  sampled every 0.5 s: peak, and at 10 %, 50 % and 100 % of the runs.
+  sampled every 0.5 s (also written as they come to ``OUTPUT/memory_rss.csv``: seconds, runs
+  written, MB): peak, and at 10 %, 50 % and 100 % of the runs; the peaks of the running phase and of
+  the end phase (every run written: the statistics and plots), and the maximum resident set.
   ``--memory-rows N``: then the rows copied under new run ids up to N and
   the command run again on that dataset (resume: reads the ids, nothing to
   do, the statistics in chunks): the client's peak memory at N rows, when
   the machine is too busy to run N real runs in the time at hand.
+* **endphase**: the end phase alone, whose memory must not grow with the
+  number of rows: the command run again on a finished campaign folder of
+  ``--end-rows`` rows (a real campaign's rows, ``--end-from``, default the
+  memory part's; copied under new run ids past its own count), in a fresh
+  process each: resident memory after importing harness.campaign, peak,
+  maximum resident set, and the peak's growth per 100 000 rows.
 * **estimate**: the example campaign as it is (40 runs of 60 s): the
   estimate the command prints at the start against the measured time from
   that line to the last run written, and the whole command.
@@ -99,10 +108,10 @@ class StampedLog:
 class RssSampler(threading.Thread):
     """This process's resident memory (MB) every ``period`` s, with the runs written so far."""
 
-    def __init__(self, out_dir, period=0.5):
+    def __init__(self, out_dir, period=0.5, record=None):
         super().__init__(daemon=True)
         import psutil
-        self.proc, self.out_dir, self.period = psutil.Process(), out_dir, period
+        self.proc, self.out_dir, self.period, self.record = psutil.Process(), out_dir, period, record
         self.samples, self.stop = [], threading.Event()
 
     def runs_written(self):
@@ -114,13 +123,26 @@ class RssSampler(threading.Thread):
         return total
 
     def run(self):
-        while not self.stop.is_set():
-            self.samples.append((self.runs_written(), self.proc.memory_info().rss / 2 ** 20))
-            self.stop.wait(self.period)
+        t0 = time.perf_counter()
+        fh = open(self.record, "w") if self.record else None       # the samples as they come (s, runs, MB)
+        try:
+            while not self.stop.is_set():
+                self.samples.append((self.runs_written(), self.proc.memory_info().rss / 2 ** 20))
+                if fh is not None:
+                    fh.write(f"{time.perf_counter() - t0:.1f},{self.samples[-1][0]},{self.samples[-1][1]:.1f}\n")
+                    fh.flush()
+                self.stop.wait(self.period)
+        finally:
+            if fh is not None:
+                fh.close()
 
 
-def campaign(raw, out_dir, fmu_dir, workers, runs, log=None):
-    """Run a campaign; (wall s, statistics, rows table, worker processor s, log)."""
+def campaign(raw, out_dir, fmu_dir, workers, runs, log=None, columns=()):
+    """Run a campaign; (wall s, statistics, rows table of ``columns`` (None without any), log).
+
+    Only the columns a part needs are read back, after the command: the whole table of a 100 000-run campaign
+    is about 230 MB of Arrow buffers (2.3 kB a row, most of it the ROC lists), which is the benchmark's, not the
+    command's."""
     from harness.campaign import read_runs, run_campaign
     shutil.rmtree(out_dir, ignore_errors=True)
     os.makedirs(out_dir)
@@ -129,7 +151,7 @@ def campaign(raw, out_dir, fmu_dir, workers, runs, log=None):
     t0 = time.perf_counter()
     stats = run_campaign(path, out_dir, workers=workers, runs=runs, fmu_dir=fmu_dir, progress=False, log=log)
     wall = time.perf_counter() - t0
-    return wall, stats, read_runs(out_dir), log
+    return wall, stats, read_runs(out_dir, list(columns)) if columns else None, log
 
 
 def part_overhead(args):
@@ -158,7 +180,8 @@ def part_overhead(args):
           f"({stepc1 * 1e3:5.1f} stepping): overhead {(cpu1 / n - stepc1) * 1e3:5.1f} ms processor")
     cpu0 = _children_cpu()
     wall, stats, table, _ = campaign(raw, os.path.join(args.output, "overhead"), args.fmus, args.workers,
-                                     args.overhead_runs)
+                                     args.overhead_runs,
+                                     columns=("run_id", "stepping_s", "stepping_cpu_s", "wall_time_s", "cpu_time_s"))
     cpu = _children_cpu() - cpu0
     t = table.to_pydict()
     runs = len(t["run_id"])
@@ -178,6 +201,17 @@ def part_overhead(args):
     print(f"  in the workers, a run's own processor time {task_cpu * 1e3:5.1f} ms, its stepping {stepc * 1e3:5.1f} ms: "
           f"OVERHEAD {(task_cpu - stepc) * 1e3:5.1f} ms processor per run beyond the stepping (target <= 25 ms); "
           f"the workers' other processor time (start-up, Dask) {(cpu / runs - task_cpu) * 1e3:5.1f} ms per run")
+
+
+def _maxrss_mb():
+    """The maximum resident set size of this process so far (MB): VmHWM, the high-water mark of its own memory
+    (getrusage's ru_maxrss, which `time -v` prints, starts a child process at its parent's)."""
+    try:
+        with open("/proc/self/status") as fh:
+            return next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:")) / 1024.0
+    except (OSError, StopIteration):
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _children_cpu():
@@ -208,7 +242,7 @@ def part_throughput(args):
     single_cpu = float(np.median([r["simulated_s"] / r["stepping_cpu_s"] for r in singles]))
     cpu0 = _children_cpu()
     wall, stats, table, _ = campaign(raw, os.path.join(args.output, "throughput"), args.fmus, args.workers,
-                                     args.throughput_runs)
+                                     args.throughput_runs, columns=("simulated_s", "cpu_time_s", "stepping_cpu_s"))
     cpu = _children_cpu() - cpu0
     simulated = float(np.nansum(np.asarray(table.column("simulated_s").to_pylist(), dtype=float)))
     agg = simulated / wall
@@ -253,7 +287,7 @@ def part_memory(args):
                   sample={"onset": {"uniform": [0.0, args.memory_stop_time / 2]}})
     out = os.path.join(args.output, "memory")
     shutil.rmtree(out, ignore_errors=True)          # before the sampler counts the runs written
-    sampler = RssSampler(out)
+    sampler = RssSampler(out, record=out + "_rss.csv")
     sampler.start()
     cpu0, own0 = _children_cpu(), time.process_time()
     wall, stats, _, _ = campaign(raw, out, args.fmus, args.workers, args.memory_runs)
@@ -265,11 +299,16 @@ def part_memory(args):
 
     def at(frac):
         return next((m for n, m in s if n >= frac * args.memory_runs), s[-1][1])
+    running = [m for n, m in s if n < stats["runs"]]
+    end = [m for n, m in s if n >= stats["runs"]]       # every run written: the statistics and plots
     files = len(os.listdir(os.path.join(out, "runs.parquet")))
     print(f"\n[memory] {stats['runs']} runs of {args.memory_stop_time:g} s on {args.workers} workers: {wall:6.1f} s, "
           f"{stats['runs'] / wall:6.1f} runs/s, {files} dataset files")
     print(f"  client resident memory: peak {peak:6.0f} MB (target < 500 MB); at 10 % of the runs {at(0.1):5.0f} MB, "
           f"50 % {at(0.5):5.0f} MB, 100 % {at(1.0):5.0f} MB, after the statistics {s[-1][1]:5.0f} MB")
+    print(f"  by phase: running peak {max(running, default=float('nan')):6.0f} MB, end phase (cluster closed, statistics and plots "
+          f"from the dataset) peak {max(end, default=float('nan')):6.0f} MB ({len(end)} samples); maximum resident "
+          f"set of this process {_maxrss_mb():6.0f} MB")
     print(f"  processor time: workers {cpu:6.0f} s ({cpu / stats['runs'] * 1e3:5.1f} ms per run), client {own:6.0f} s")
     # the client's growth while the runs come in: a straight line through the samples from 10 % of the runs to
     # the last one before the statistics, extrapolated to 100 000 runs (the statistics' peak added on top)
@@ -320,6 +359,85 @@ def replicated_resume(args, raw, out, runs):
           f"{max(m for _, m in sampler.samples):6.0f} MB (at the start {sampler.samples[0][1]:5.0f} MB)")
 
 
+def part_endphase(args):
+    """The end phase alone (the command run again on a finished campaign's folder: nothing to do, the
+    statistics and plots from the dataset) on ``--end-rows`` rows, each in a fresh process: its resident
+    memory after the imports, its peak, its maximum resident set. The rows are a real campaign's (``--end-from``,
+    default the memory part's folder), taken in order or copied under new run ids up to the count."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+    from harness.campaign import dataset_files
+    src = args.end_from or os.path.join(args.output, "memory")
+    files = dataset_files(src)
+    if not files:
+        raise SystemExit(f"--end-from: {src} holds no runs dataset (run --parts memory first, or name a campaign folder)")
+    with open(os.path.join(src, "campaign.json")) as fh:
+        meta = json.load(fh)
+    runs = sum(pq.ParquetFile(f).metadata.num_rows for f in files)
+    print(f"\n[endphase] the end phase alone, in a fresh process each, on rows of {src} ({runs} rows, "
+          f"{len(files)} files)")
+    print("  | rows | files | resident after importing harness.campaign, MB | peak in the end phase, MB | growth, MB | maximum resident set, MB | wall, s |")
+    print("  |---|---|---|---|---|---|---|")
+    results = []
+    for n in [int(x) for x in args.end_rows.split(",")]:
+        big = os.path.join(args.output, f"endphase_{n}")
+        shutil.rmtree(big, ignore_errors=True)
+        os.makedirs(os.path.join(big, "runs.parquet"))
+        shutil.copy(os.path.join(src, "campaign.json"), big)
+        written, k, parts = 0, 0, 0
+        while written < n:
+            for f in files:
+                if written >= n:
+                    break
+                t = pq.read_table(f)
+                t = t.slice(0, n - written)
+                ids = pc.add(t.column("run_id"), pa.scalar(k * runs, pa.int64()))
+                t = t.set_column(t.schema.get_field_index("run_id"), "run_id", ids)
+                pq.write_table(t, os.path.join(big, "runs.parquet", f"part-{k:04d}-{parts:05d}.parquet"))
+                written, parts = written + t.num_rows, parts + 1
+            k += 1
+        path = write_campaign(big + ".toml", meta["campaign"])
+        import subprocess
+        env = dict(os.environ, PYTHONPATH=REPO)
+        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--end-child", big, "--end-toml", path,
+                              "--fmus", args.fmus, "--end-count", str(n)], env=env, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"endphase child failed: {out.stderr.strip().splitlines()[-1:]}")
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        results.append((n, r))
+        print(f"  | {n:,} | {parts} | {r['base_mb']:.0f} | {r['peak_mb']:.0f} | {r['peak_mb'] - r['base_mb']:+.0f} | "
+              f"{r['maxrss_mb']:.0f} | {r['wall_s']:.1f} |", flush=True)
+    if len(results) >= 2:
+        (n0, r0), (n1, r1) = results[0], results[-1]
+        slope = (r1["peak_mb"] - r0["peak_mb"]) / (n1 - n0) * 1e5
+        print(f"  end-phase peak from {n0:,} to {n1:,} rows: {slope:+.1f} MB per 100 000 rows")
+
+
+def _end_child(args):
+    """(child of part_endphase) run the command again on a finished folder; print one JSON line of its memory."""
+    from harness.campaign import run_campaign
+    import psutil
+    proc = psutil.Process()
+    base = proc.memory_info().rss / 2 ** 20
+    peak, stop = [base], threading.Event()
+
+    def sample():
+        while not stop.is_set():
+            peak[0] = max(peak[0], proc.memory_info().rss / 2 ** 20)
+            stop.wait(0.02)
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    t0 = time.perf_counter()
+    stats = run_campaign(args.end_toml, args.end_child, workers=1, runs=args.end_count, fmu_dir=args.fmus,
+                         progress=False, log=None)
+    wall = time.perf_counter() - t0
+    stop.set()
+    th.join()
+    assert stats["runs"] == args.end_count, stats["runs"]
+    print(json.dumps({"base_mb": base, "peak_mb": peak[0], "maxrss_mb": _maxrss_mb(), "wall_s": wall}))
+
+
 def part_estimate(args):
     from harness.campaign_file import load_campaign
     raw = json.loads(json.dumps(load_campaign(EXAMPLE).raw))
@@ -352,15 +470,24 @@ def main(argv=None):
     p.add_argument("--memory-stop-time", type=float, default=0.02)
     p.add_argument("--memory-rows", type=int, default=0,
                    help="also copy the memory part's rows up to this many run ids and time the client on them")
+    p.add_argument("--end-rows", default="20000,100000",
+                   help="endphase: the row counts to time the end phase on (comma-separated)")
+    p.add_argument("--end-from", default=None, help="endphase: the campaign folder whose rows are used "
+                   "(default OUTPUT/memory)")
+    p.add_argument("--end-child", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--end-toml", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--end-count", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", default=os.path.join(REPO, "build", "bench_campaign"))
     args = p.parse_args(argv)
     args.fmus = os.path.abspath(args.fmus)
+    if args.end_child:
+        return _end_child(args)
     os.makedirs(args.output, exist_ok=True)
     print(f"campaign benchmark: {args.workers} workers, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the start")
     for part in args.parts.split(","):
         {"overhead": part_overhead, "throughput": part_throughput, "memory": part_memory,
-         "estimate": part_estimate}[part](args)
+         "endphase": part_endphase, "estimate": part_estimate}[part](args)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
 
 

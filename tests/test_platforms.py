@@ -90,12 +90,17 @@ def test_linux_binaries_need_glibc_2_17_at_most_and_export_only_fmi_functions(fm
         table = _readelf(data, tmp_path, f"{mid}_{folder}.so")
         versions = [tuple(map(int, v)) for v in re.findall(r"@GLIBC_(\d+)\.(\d+)", table)]
         assert versions and max(versions) <= (2, 17), (mid, folder, max(versions))
-        defined = set()
+        defined, unresolved = set(), set()
         for line in table.splitlines():
             fields = line.split()
             if len(fields) >= 8 and fields[4] in ("GLOBAL", "WEAK") and fields[6] != "UND":
                 defined.add(fields[7].split("@")[0])
+            elif len(fields) >= 8 and fields[4] == "GLOBAL" and fields[6] == "UND" and "@GLIBC_" not in fields[7]:
+                unresolved.add(fields[7])
         assert defined <= standard and f"fmi{fmi_version}DoStep" in defined, (mid, folder, defined - standard)
+        # every symbol the library needs is glibc's (a compiler_rt one, which the build leaves out, would be
+        # left undefined by the ELF linker for the loader to miss)
+        assert not unresolved, (mid, folder, unresolved)
         checked += 1
     assert checked == len(LOOP_FMUS) * (1 if fmi_version == 2 else 2)
 
@@ -114,6 +119,8 @@ def test_windows_dlls_export_only_fmi_functions(fmi_version, tmp_path):
         table = text.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
         exported = set(re.findall(r"\]\s+(\w+)", table))
         assert exported <= standard and f"fmi{fmi_version}DoStep" in exported, (mid, exported - standard)
+        # linked against the Universal C Runtime alone (no mingw-w64 runtime, fmus/native/build.py)
+        assert set(re.findall(r"DLL Name: (\S+)", text)) == {"ucrtbase.dll"}, (mid, text)
 
 
 # ------------------------------------------------------------------ Mach-O, read here from the format

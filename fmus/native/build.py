@@ -269,20 +269,55 @@ def _pack(tmp, raw):
                 z.write(path, rel)
 
 
+#: zig flags that leave out the libraries zig would otherwise build from source on a cold cache for each target
+#: (docs/benchmarks.md): compiler_rt, which the FMUs' C needs no symbol of (on ELF an undefined one would be
+#: left to the loader: tests/test_platforms.py checks that every undefined symbol is a versioned glibc one; the
+#: Mach-O and PE linkers refuse undefined symbols).
+ZIG_NO_RUNTIME = ("-rtlib=none",)
+#: The Windows DLLs' link (zig): no mingw-w64 C runtime (which zig compiles from about a thousand sources on a
+#: cold cache, 100 s of CPU), no entry point (the C has no constructor, TLS or atexit for one to run), the
+#: Universal C Runtime's DLL as the one import library, and win_ucrt_shim.c for the two functions it lacks.
+WINDOWS_LINK = ("-nostdlib", "-Wl,--no-entry", "-Wl,-Brepro")
+WINDOWS_LIBS = ("-lucrtbase",)
+WINDOWS_SHIM = os.path.join(C_DIR, "win_ucrt_shim.c")
+
+
 def compile_library(src_dir, c_files, library, work_dir, extra_flags=(), platform_name=None):
     """Compile ``c_files`` of ``src_dir`` into the shared library ``library`` for a platform (default: the host)
-    with :data:`CFLAGS`; FmuBuildError with the compiler's first error."""
+    with :data:`CFLAGS`; FmuBuildError with the compiler's first error.
+
+    With zig every target leaves compiler_rt out (:data:`ZIG_NO_RUNTIME`); a Windows DLL is compiled to
+    objects first (with the mingw-w64 headers as zig gives them, their inline functions on) and linked
+    without the C runtime (:data:`WINDOWS_LINK`)."""
     target = PLATFORM_BY_NAME[platform_name] if platform_name else host_platform()
     command, is_zig = compiler(platform_name)
     flags = list(CFLAGS) + ([] if target.extension == ".dll" else ["-fPIC"]) + (["-s"] if is_zig else [])
     if target.extension == ".dylib":     # the install name: not the build's absolute path (reproducible bytes)
         flags.append(f"-Wl,-install_name,@rpath/{os.path.basename(library)}")
-    cmd = [*command, *flags, *extra_flags, f"-ffile-prefix-map={work_dir}=.", "-shared", "-I", ".",
+    prefix_map = f"-ffile-prefix-map={work_dir}=."
+    if is_zig and target.extension == ".dll":
+        objects_dir = os.path.join(os.path.dirname(library), "objects")
+        os.makedirs(objects_dir, exist_ok=True)
+        objects = []
+        for c_file in list(c_files) + [WINDOWS_SHIM]:
+            obj = os.path.join(objects_dir, os.path.splitext(os.path.basename(c_file))[0] + ".obj")
+            _run_compiler([*command, *CFLAGS, *extra_flags, "-U__CRT__NO_INLINE", prefix_map,
+                           f"-ffile-prefix-map={C_DIR}=.", "-I", ".", "-c", "-o", obj, c_file], src_dir, target)
+            objects.append(obj)
+        _run_compiler([*command, *ZIG_NO_RUNTIME, *WINDOWS_LINK, "-s", "-shared", "-o", library, *objects,
+                       *WINDOWS_LIBS], src_dir, target)
+        shutil.rmtree(objects_dir)
+        return
+    cmd = [*command, *flags, *(ZIG_NO_RUNTIME if is_zig else ()), *extra_flags, prefix_map, "-shared", "-I", ".",
            "-o", library, *c_files, "-lm"]
+    _run_compiler(cmd, src_dir, target)
+
+
+def _run_compiler(cmd, src_dir, target):
     try:
         proc = subprocess.run(cmd, cwd=src_dir, capture_output=True, text=True)
     except OSError as err:
-        raise FmuBuildError(f"C compiler {command[0]!r}: cannot run it ({err}); set CC") from None
+        raise FmuBuildError(f"C compiler {cmd[0]!r}: cannot run it ({err}); set CC") from None
     if proc.returncode != 0:
         lines = [ln for ln in proc.stderr.splitlines() if "error" in ln] or proc.stderr.splitlines() or ["no message"]
         raise FmuBuildError(f"C compiler ({target.name}): {lines[0]}")

@@ -16,7 +16,10 @@ gain-scheduled controller's ``pow(V, -1)`` becomes ``1 / V``, one rounding apart
 ``-fvisibility=hidden`` (only the FMI functions, which the FMI headers mark for export, are visible: no
 internal symbol of one FMU can interpose another's in a host that loads them globally), ``-fPIC`` where
 position-independent code is a choice (ELF, Mach-O) and ``-lm``; zig builds also ``-s`` (no symbol table
-beyond the exports, no PDB). The FMI 2.0 headers are the project's own (``c/fmi2*.h``, written from the
+beyond the exports, no PDB) and ``-rtlib=none`` (no compiler_rt: the C needs none of its symbols). A Windows
+DLL is compiled to objects and linked without mingw-w64's C runtime, against the Universal C Runtime
+(``ucrtbase.dll``) alone, with no entry point (:data:`WINDOWS_LINK`): on a cold zig cache zig would build that
+runtime and compiler_rt from source first (docs/platforms.md, build times). The FMI 2.0 headers are the project's own (``c/fmi2*.h``, written from the
 standard, ``FMI2_FUNCTION_PREFIX`` honoured); the FMI 3.0 headers are the standard's, as fmpy ships them
 (``fmpy/c-code``); both are copied into ``sources/`` so that the sources compile anywhere.
 """
@@ -274,9 +277,10 @@ def _pack(tmp, raw):
 #: left to the loader: tests/test_platforms.py checks that every undefined symbol is a versioned glibc one; the
 #: Mach-O and PE linkers refuse undefined symbols).
 ZIG_NO_RUNTIME = ("-rtlib=none",)
-#: The Windows DLLs' link (zig): no mingw-w64 C runtime (which zig compiles from about a thousand sources on a
-#: cold cache, 100 s of CPU), no entry point (the C has no constructor, TLS or atexit for one to run), the
-#: Universal C Runtime's DLL as the one import library, and win_ucrt_shim.c for the two functions it lacks.
+#: The Windows DLLs' link (zig): no mingw-w64 C runtime (which zig compiles from hundreds of sources on a cold
+#: cache, about 100 s of CPU), no entry point (the C has no constructor, TLS or atexit for one to run), the
+#: PE time stamp a hash of the image (``-Brepro``, as zig links it with the runtime: reproducible bytes), the
+#: Universal C Runtime's DLL as the one import library and win_ucrt_shim.c for the two functions it lacks.
 WINDOWS_LINK = ("-nostdlib", "-Wl,--no-entry", "-Wl,-Brepro")
 WINDOWS_LIBS = ("-lucrtbase",)
 WINDOWS_SHIM = os.path.join(C_DIR, "win_ucrt_shim.c")

@@ -218,10 +218,12 @@ def _scenario():
 
 def _compile_c_master(out, platform_name, fmi_version, extra=()):
     """benchmarks/c_master.c compiled for a platform with the native build's compiler and flags."""
-    from fmus.native.build import CFLAGS, compiler, fmi_header_dir
-    command, _ = compiler(platform_name)
+    from fmus.native.build import CFLAGS, ZIG_NO_RUNTIME, compiler, fmi_header_dir
+    command, is_zig = compiler(platform_name)
     libs = [] if "windows" in platform_name else ["-ldl"]
-    cmd = [*command, *CFLAGS, *(["-DC_MASTER_FMI3"] if fmi_version == 3 else []), *extra,
+    # no compiler_rt, as the FMUs (zig builds it from source on a cold cache); the .exe links mingw-w64's runtime
+    no_rt = list(ZIG_NO_RUNTIME) if is_zig and "windows" not in platform_name else []
+    cmd = [*command, *CFLAGS, *no_rt, *(["-DC_MASTER_FMI3"] if fmi_version == 3 else []), *extra,
            "-I", fmi_header_dir(fmi_version), "-o", out, os.path.join(REPO, "benchmarks", "c_master.c"), *libs]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -289,9 +291,9 @@ def test_the_loop_fmus_sources_link_into_one_program_and_run_the_loop_as_fmpy(tm
     the runtime and the plant), compiled with FMI2_FUNCTION_PREFIX=<modelIdentifier>_ and linked with
     c_master.c into one executable: no symbol clash, no global symbol without its FMU's prefix, and the loop
     equals the harness's fmpy run of the same FMUs' shared libraries."""
-    from fmus.native.build import CFLAGS, compiler, fmi_header_dir
+    from fmus.native.build import CFLAGS, ZIG_NO_RUNTIME, compiler, fmi_header_dir
     from cosim import harness_run
-    command, _ = compiler()
+    command, is_zig = compiler()
     objects, table = [], []
     for mid in _model_identifiers():
         src = tmp_path / mid
@@ -322,7 +324,8 @@ def test_the_loop_fmus_sources_link_into_one_program_and_run_the_loop_as_fmpy(tm
         "static const StaticSymbol STATIC_SYMBOLS[] = {", *table, "};",
         f"#define N_STATIC_SYMBOLS {len(table)}", ""]))
     exe = str(tmp_path / "loop")
-    proc = subprocess.run([*command, *CFLAGS, "-DC_MASTER_STATIC", "-I", str(tmp_path), "-I", fmi_header_dir(2),
+    proc = subprocess.run([*command, *CFLAGS, *(ZIG_NO_RUNTIME if is_zig else ()), "-DC_MASTER_STATIC", "-I",
+                           str(tmp_path), "-I", fmi_header_dir(2),
                            "-o", exe, os.path.join(REPO, "benchmarks", "c_master.c"), *objects, "-lm"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr

@@ -44,7 +44,7 @@ def registry_problems(specs, generators=None, c_files=None, slave_classes=None, 
     fmus/native/c/), ``slave_classes`` ({slave file: class names}) and ``controllers`` (the scenario's
     controller names that need an FMU) default to the repository's."""
     from design.fdi.alarm import BANKS
-    from fmus.native.build import COMMON_SOURCES, FMI_HEADERS
+    from fmus.native.build import COMMON_SOURCES, FMI_HEADERS, WINDOWS_SHIM
     from fmus.native.codegen import GENERATORS
     generators = GENERATORS if generators is None else generators
     c_files = _c_files() if c_files is None else c_files
@@ -56,6 +56,7 @@ def registry_problems(specs, generators=None, c_files=None, slave_classes=None, 
         problems += [f"{attr} {v!r}: named by {values.count(v)} specs"
                      for v in sorted(set(values)) if values.count(v) > 1]
     used_c = set(COMMON_SOURCES) | {f"fmi{v}_api.c" for v in FMI_HEADERS} | set(FMI_HEADERS[2])
+    used_c.add(os.path.basename(WINDOWS_SHIM))       # linked into the Windows DLLs by the build, not staged
     steps = [step.artifact for s in specs for step in s.design_steps]
     for spec in specs:
         where = f"spec {spec.key}"
@@ -99,7 +100,8 @@ def registry_problems(specs, generators=None, c_files=None, slave_classes=None, 
                  for a in sorted(set(steps)) if steps.count(a) > 1]
     problems += [f"slave module fmus/pythonfmu/slaves/{name}: no spec names it"
                  for name in slave_classes if name not in {s.script for s in specs}]
-    problems += [f"C file fmus/native/c/{name}: no spec (native_c, native_sources) nor the common sources use it"
+    problems += [f"C file fmus/native/c/{name}: no spec (native_c, native_sources) nor the common sources (nor the "
+                 "Windows link) use it"
                  for name in c_files if name not in used_c]
     problems += [f"generator of {name} (fmus.native.codegen.GENERATORS): no spec's native_c"
                  for name in generators if name not in {s.native_c for s in specs}]

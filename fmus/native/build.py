@@ -16,10 +16,11 @@ gain-scheduled controller's ``pow(V, -1)`` becomes ``1 / V``, one rounding apart
 ``-fvisibility=hidden`` (only the FMI functions, which the FMI headers mark for export, are visible: no
 internal symbol of one FMU can interpose another's in a host that loads them globally), ``-fPIC`` where
 position-independent code is a choice (ELF, Mach-O) and ``-lm``; zig builds also ``-s`` (no symbol table
-beyond the exports, no PDB) and ``-rtlib=none`` (no compiler_rt: the C needs none of its symbols). A Windows
-DLL is compiled to objects and linked without mingw-w64's C runtime, against the Universal C Runtime
-(``ucrtbase.dll``) alone, with no entry point (:data:`WINDOWS_LINK`): on a cold zig cache zig would build that
-runtime and compiler_rt from source first (docs/platforms.md, build times). The FMI 2.0 headers are the project's own (``c/fmi2*.h``, written from the
+beyond the exports, no PDB) and, on ELF and Mach-O, ``-rtlib=none`` (no compiler_rt: the C needs none of its
+symbols there). A Windows DLL is compiled to objects and linked without mingw-w64's C runtime, against the
+Universal C Runtime (``ucrtbase.dll``) and compiler_rt (the stack probe ``___chkstk_ms`` of frames over a
+page) alone, with no entry point (:data:`WINDOWS_LINK`): on a cold zig cache zig would build mingw-w64's
+runtime from source first (docs/platforms.md, build times). The FMI 2.0 headers are the project's own (``c/fmi2*.h``, written from the
 standard, ``FMI2_FUNCTION_PREFIX`` honoured); the FMI 3.0 headers are the standard's, as fmpy ships them
 (``fmpy/c-code``); both are copied into ``sources/`` so that the sources compile anywhere.
 """
@@ -272,16 +273,18 @@ def _pack(tmp, raw):
                 z.write(path, rel)
 
 
-#: zig flags that leave out the libraries zig would otherwise build from source on a cold cache for each target
-#: (docs/benchmarks.md): compiler_rt, which the FMUs' C needs no symbol of (on ELF an undefined one would be
-#: left to the loader: tests/test_platforms.py checks that every undefined symbol is a versioned glibc one; the
-#: Mach-O and PE linkers refuse undefined symbols).
+#: zig flags of the ELF and Mach-O libraries that leave out compiler_rt, which zig builds from source on a cold
+#: cache for each target (docs/platforms.md) and whose symbols the FMUs' C needs none of there (on ELF an
+#: undefined one would be left to the loader: tests/test_platforms.py checks that every undefined symbol is a
+#: versioned glibc one; the Mach-O linker refuses undefined symbols).
 ZIG_NO_RUNTIME = ("-rtlib=none",)
 #: The Windows DLLs' link (zig): no mingw-w64 C runtime (which zig compiles from hundreds of sources on a cold
-#: cache, about 100 s of CPU), no entry point (the C has no constructor, TLS or atexit for one to run), the
-#: PE time stamp a hash of the image (``-Brepro``, as zig links it with the runtime: reproducible bytes), the
-#: Universal C Runtime's DLL as the one import library and win_ucrt_shim.c for the two functions it lacks.
-WINDOWS_LINK = ("-nostdlib", "-Wl,--no-entry", "-Wl,-Brepro")
+#: cache, about 100 s of CPU), compiler_rt kept (the stack probe ``___chkstk_ms`` of the functions with frames
+#: over a page; PE refuses undefined symbols), no entry point (the C has no constructor, TLS or atexit for one
+#: to run), the PE time stamp a hash of the image (``-Brepro``, as zig links it with the runtime: reproducible
+#: bytes), the Universal C Runtime's DLL as the one import library and win_ucrt_shim.c for the two functions
+#: it lacks.
+WINDOWS_LINK = ("-nostdlib", "-rtlib=compiler-rt", "-Wl,--no-entry", "-Wl,-Brepro")
 WINDOWS_LIBS = ("-lucrtbase",)
 WINDOWS_SHIM = os.path.join(C_DIR, "win_ucrt_shim.c")
 
@@ -290,9 +293,9 @@ def compile_library(src_dir, c_files, library, work_dir, extra_flags=(), platfor
     """Compile ``c_files`` of ``src_dir`` into the shared library ``library`` for a platform (default: the host)
     with :data:`CFLAGS`; FmuBuildError with the compiler's first error.
 
-    With zig every target leaves compiler_rt out (:data:`ZIG_NO_RUNTIME`); a Windows DLL is compiled to
-    objects first (with the mingw-w64 headers as zig gives them, their inline functions on) and linked
-    without the C runtime (:data:`WINDOWS_LINK`)."""
+    With zig the ELF and Mach-O targets leave compiler_rt out (:data:`ZIG_NO_RUNTIME`); a Windows DLL is
+    compiled to objects first (with the mingw-w64 headers as zig gives them, their inline functions on) and
+    linked without the C runtime (:data:`WINDOWS_LINK`)."""
     target = PLATFORM_BY_NAME[platform_name] if platform_name else host_platform()
     command, is_zig = compiler(platform_name)
     flags = list(CFLAGS) + ([] if target.extension == ".dll" else ["-fPIC"]) + (["-s"] if is_zig else [])
@@ -308,7 +311,7 @@ def compile_library(src_dir, c_files, library, work_dir, extra_flags=(), platfor
             _run_compiler([*command, *CFLAGS, *extra_flags, "-U__CRT__NO_INLINE", prefix_map,
                            f"-ffile-prefix-map={C_DIR}=.", "-I", ".", "-c", "-o", obj, c_file], src_dir, target)
             objects.append(obj)
-        _run_compiler([*command, *ZIG_NO_RUNTIME, *WINDOWS_LINK, "-s", "-shared", "-o", library, *objects,
+        _run_compiler([*command, *WINDOWS_LINK, "-s", "-shared", "-o", library, *objects,
                        *WINDOWS_LIBS], src_dir, target)
         shutil.rmtree(objects_dir)
         return

@@ -115,7 +115,8 @@ def test_projection_campaigns_are_held_out_and_large_enough():
         for r in (raw, ref):
             for k in ("name", "base_seed", "runs"):
                 r.pop(k)
-            r["fdi"].pop("bank", None)
+            for k in ("bank", "threshold_rule", "design_false_alarms_per_hour"):   # the bank and its design rule
+                r["fdi"].pop(k, None)
         assert raw == ref, a
 
 
@@ -161,7 +162,41 @@ def test_committed_projection_thresholds_are_what_their_design_campaign_gives(ai
     for c, e in doc["channels"].items():
         row = [r for r in prov["candidates"][c] if r["window_s"] == e["window"]]
         assert len(row) == 1 and row[0]["threshold"] == e["threshold"], c
-        # the threshold is the largest fault-free rms of the design runs over the turbulence levels
-        assert e["threshold"] == max(row[0]["fault_free_peak_by_turbulence"].values()), c
+        largest = max(row[0]["fault_free_peak_by_turbulence"].values())
+        if prov.get("threshold_rule", "max") == "tail":
+            # the tail fit's level, never below the largest fault-free rms of the design runs
+            fit = row[0]["tail"]
+            assert fit["largest_peak"] == largest and fit["rate_per_hour"] == pytest.approx(
+                prov["design_false_alarms_per_hour"] / len(doc["channels"]), rel=1e-12), c
+            assert e["threshold"] == max(fit["extrapolated"], largest), c
+        else:
+            # the threshold is the largest fault-free rms of the design runs over the turbulence levels
+            assert e["threshold"] == largest, c
     evaluation = load_campaign(os.path.join(CAMPAIGNS, f"thresholds_{aircraft}_{kind}_evaluation.toml"))
     check_disjoint(design, evaluation)
+
+
+@pytest.mark.parametrize("profile", ["default", "calm"])
+def test_the_candidate_script_prints_each_committed_files_choice(profile):
+    """scripts/threshold_candidates.py (the docs' candidate tables) on each committed projection file: one row
+    per residual and candidate window, the chosen window marked, its threshold the file's (4 significant
+    digits); a file that is not a thresholds file is one line, exit 2."""
+    from fmus.components import threshold_profile_path
+    for aircraft in ("faser", "b747"):
+        path = threshold_profile_path(profile, aircraft, "projection")
+        doc = json.load(open(path))
+        proc = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "threshold_candidates.py"), path],
+                              capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=REPO))
+        assert proc.returncode == 0, proc.stderr
+        rows = [line.split("|")[1:-1] for line in proc.stdout.splitlines() if line.startswith("| ") and
+                not line.startswith("| residual")]
+        rows = [[cell.strip() for cell in r] for r in rows]
+        for c, e in doc["channels"].items():
+            mine = [r for r in rows if r[0] == c]
+            assert len(mine) == len(doc["provenance"]["candidates"][c])
+            chosen = [r for r in mine if r[1].endswith("*")]
+            assert len(chosen) == 1 and float(chosen[0][1][:-1]) == e["window"], (aircraft, c)
+            assert float(chosen[0][2]) == pytest.approx(e["threshold"], rel=1e-3), (aircraft, c)
+    proc = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "threshold_candidates.py"),
+                           os.path.join(REPO, "README.md")], capture_output=True, text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr

@@ -46,6 +46,7 @@ down; the processor-time figures are those of the same machine idle.
 """
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -459,14 +460,28 @@ def part_estimate(args):
           f"{wall:5.1f} s (cluster start-up and statistics included)")
 
 
+PARTS = ("overhead", "throughput", "memory", "endphase", "estimate")
+
+
+def positive_int(text):
+    """argparse type: an integer >= 1 (else the option's one-line error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--fmus", default=os.path.join(REPO, "build", "native"))
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--parts", default="overhead,throughput,memory,estimate")
-    p.add_argument("--overhead-runs", type=int, default=3000)
-    p.add_argument("--throughput-runs", type=int, default=600)
-    p.add_argument("--memory-runs", type=int, default=100_000)
+    p.add_argument("--overhead-runs", type=positive_int, default=3000)
+    p.add_argument("--throughput-runs", type=positive_int, default=600)
+    p.add_argument("--memory-runs", type=positive_int, default=100_000)
     p.add_argument("--memory-stop-time", type=float, default=0.02)
     p.add_argument("--memory-rows", type=int, default=0,
                    help="also copy the memory part's rows up to this many run ids and time the client on them")
@@ -479,7 +494,14 @@ def main(argv=None):
     p.add_argument("--end-count", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", default=os.path.join(REPO, "build", "bench_campaign"))
     args = p.parse_args(argv)
+    unknown = [part for part in args.parts.split(",") if part not in PARTS]
+    if unknown:
+        p.error(f"--parts: unknown part {unknown[0]!r} (one of {', '.join(PARTS)})")
+    if not (args.memory_stop_time > 0 and math.isfinite(args.memory_stop_time)):
+        p.error(f"--memory-stop-time: must be positive and finite, got {args.memory_stop_time}")
     args.fmus = os.path.abspath(args.fmus)
+    if not args.end_child and not os.path.isdir(args.fmus):
+        p.error(f"--fmus: no such folder: {args.fmus} (python -m fmus build --backend native --platforms host -o DIR)")
     if args.end_child:
         return _end_child(args)
     os.makedirs(args.output, exist_ok=True)

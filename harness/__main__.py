@@ -92,6 +92,9 @@ def cmd_hosts(args):
         if "error" in r:
             print(f"{host:45s} FAILED: {r['error']}")
             continue
+        if "unavailable" in r:
+            print(f"{host:45s} not available (skipped; {r['unavailable']})")
+            continue
         if "refused" in r:
             print(f"{host:45s} {r['refused']}")
             continue

@@ -387,8 +387,8 @@ def compare_hosts(fmu_dir, out_dir, stop_time=40.0, fmucontainer=None, fmi_sim=N
     libpython : libpython to preload for fmi-sim (default: this interpreter's)
 
     Each host's entry: ``max_abs_diff`` (and ``lag_steps`` for the SSP hosts and fmucontainer, ``alarm_onsets``
-    for the SSP hosts), or ``error``
-    (the host failed: its message) or ``refused`` (the host cannot take these FMUs: why).
+    for the SSP hosts), or ``error`` (the host failed: its message), ``refused`` (the host cannot take these
+    FMUs: why) or ``unavailable`` (an SSP host this machine cannot load, with how to get it).
     """
     import json
     import sys
@@ -482,7 +482,12 @@ def _ssp_hosts(report, scenario, fmu_dir, out_dir):
     path = write_ssp(scenario, fmu_dir, os.path.join(out_dir, "closed_loop.ssp"))
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=repo + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    from harness.ssp_hosts import host_unavailable
     for host in ("ecos", "libcosim"):
+        missing = host_unavailable(host)
+        if missing:
+            report["hosts"][f"{host} (SSP archive)"] = {"unavailable": missing}
+            continue
         result = os.path.join(out_dir, f"{host}.json")
         code = ("import json, sys; from harness.ssp_hosts import compare_ssp_hosts; "
                 "r = compare_ssp_hosts(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4], "

@@ -118,9 +118,27 @@ def alarm_onsets(columns, data, step_size, first_time=0.0):
     return out
 
 
+#: How to get each SSP host where its Python package cannot be imported (ecospy's libecosc links libtbb).
+HOST_INSTALL = {"ecos": "pip ecospy from requirements.lock; its libecosc needs Debian's libtbb12 (apt-get install libtbb12)",
+                "libcosim": "pip libcosimpy from requirements.lock"}
+
+
+def host_unavailable(host):
+    """Why the SSP host ``host`` ("ecos" or "libcosim") cannot run on this machine (its package or a shared
+    library it links is missing: one line with how to get it), or None when it can be imported."""
+    module = {"ecos": "ecospy.EcosSimulation", "libcosim": "libcosimpy.CosimExecution"}[host]
+    try:
+        __import__(module)
+    except (ImportError, OSError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        return f"{host} cannot load ({first}); install: {HOST_INSTALL[host]}"
+    return None
+
+
 def compare_ssp_hosts(ssp_path, step_size, stop_time, unzip_dir, hosts=("ecos", "libcosim"), parameter_set=None):
     """Run the archive in the harness and in each host; {host: {max_abs_diff {column: value}, alarm_onsets,
-    harness_alarm_onsets, lag_steps}} or {host: {"error": one line}} (a host missing or refusing the archive).
+    harness_alarm_onsets, lag_steps}}, {host: {"unavailable": one line}} (a host this machine cannot load:
+    :func:`host_unavailable`) or {host: {"error": one line}} (a host refusing or failing on the archive).
 
     libcosim's rows start at t = h (it initialises on its first step); ``lag_steps`` is the number of steps
     by which an output with direct feedthrough lags the harness's: 0 for ecos, 1 for libcosim (it reads every
@@ -132,6 +150,10 @@ def compare_ssp_hosts(ssp_path, step_size, stop_time, unzip_dir, hosts=("ecos", 
     names, ref = harness_reference(run_ssp(ssp_path, step_size, stop_time, unzip_dir))
     out = {}
     for host in hosts:
+        missing = host_unavailable(host)
+        if missing:
+            out[host] = {"unavailable": missing}
+            continue
         try:
             if host == "ecos":
                 columns, data = run_ecos(ssp_path, step_size, stop_time, parameter_set)

@@ -198,5 +198,9 @@ def test_hosts_command_on_an_fmi3_folder_reports_each_host_without_a_traceback(t
     assert "libcosim (SSP archive)" in proc.stdout and "FAILED" not in proc.stdout, proc.stdout
     if _ecos_missing() is None:
         assert max(report["hosts"]["ecos (SSP archive)"]["max_abs_diff"].values()) == 0.0
+    else:       # a host this machine cannot load is skipped, saying how to get it, not a failure
+        assert "libtbb12" in report["hosts"]["ecos (SSP archive)"]["unavailable"]
+        assert any(line.startswith("ecos (SSP archive)") and "not available (skipped;" in line
+                   for line in proc.stdout.splitlines()), proc.stdout
     if _fmi_sim():      # no container for it: it is tried on the aircraft FMU alone and refused with its reason
         assert "refused" in report["hosts"]["fmi-sim (Rust) running the fmpy container"]

@@ -193,11 +193,23 @@ class Campaign:
     sample: dict = field(default_factory=dict)      # name -> Distribution
     magnitude: dict = field(default_factory=dict)   # kind -> Distribution | {channel: Distribution}
 
+    def _seed_sequence(self, run_id):
+        """The SeedSequence of run ``run_id``: its scenario seed and the generator of its sampled values."""
+        return np.random.SeedSequence([self.base_seed, int(run_id)])
+
+    @staticmethod
+    def _scenario_seed(seed_sequence):
+        return int(seed_sequence.generate_state(1)[0] & 0x7FFFFFFF)
+
+    def run_seed(self, run_id):
+        """The scenario seed of run ``run_id`` (``parameters(run_id)["seed"]``, without drawing the rest)."""
+        return self._scenario_seed(self._seed_sequence(run_id))
+
     def parameters(self, run_id):
         """The sampled parameters of run ``run_id``: dict (SAMPLED keys and ``seed``)."""
-        ss = np.random.SeedSequence([self.base_seed, int(run_id)])
+        ss = self._seed_sequence(run_id)
         rng = np.random.Generator(np.random.PCG64(ss))
-        out = {"seed": int(ss.generate_state(1)[0] & 0x7FFFFFFF)}
+        out = {"seed": self._scenario_seed(ss)}
         for name in SAMPLED:
             if name == "magnitude":
                 continue

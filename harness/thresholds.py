@@ -69,7 +69,7 @@ def fault_free_hours(campaign):
 
 def run_seeds(campaign):
     """The scenario seed of every run (list of int)."""
-    return [campaign.parameters(i)["seed"] for i in range(campaign.runs)]
+    return [campaign.run_seed(i) for i in range(campaign.runs)]
 
 
 def check_disjoint(design, evaluation):

@@ -130,6 +130,11 @@ def test_campaign_file_errors_name_the_key():
     c = parse_campaign(json.loads(json.dumps(CAMPAIGN)))
     assert c.parameters(2) == c.parameters(2)                    # a run's draw depends on its id alone
     assert c.parameters(1) != c.parameters(2)
+    # the seed alone (run_seed: the disjointness checks of thresholds) is the seed of the full draw, computed
+    # here from numpy's SeedSequence as the docs state it (entropy [base_seed, run_id], first 32-bit word, 31 bits)
+    for i in range(5):
+        expected = int(np.random.SeedSequence([c.base_seed, i]).generate_state(1)[0] & 0x7FFFFFFF)
+        assert c.run_seed(i) == c.parameters(i)["seed"] == expected
 
 
 def test_normal_draws_are_truncated_to_the_checked_range():

@@ -13,7 +13,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from fmu_test_support import ARTIFACTS, REPO, built_fmus
+from fmu_test_support import ARTIFACTS, REPO, built_fmus, built_native_fmus
 
 SCENARIOS = os.path.join(REPO, "harness", "scenarios")
 
@@ -51,23 +51,28 @@ def test_a_run_length_the_harness_cannot_hold_is_refused_naming_stop_time(stop_t
     assert not (tmp_path / "out" / "timeseries.csv").exists()
 
 
-def test_the_memory_estimate_is_an_upper_bound_of_what_a_run_holds(fmu_dir, tmp_path):
+def test_the_memory_estimate_is_an_upper_bound_of_what_a_run_holds(tmp_path):
     """BYTES_PER_LOGGED_VALUE against the Python memory a real run's time series takes (tracemalloc
-    peak over the run, minus the same run's peak at a tenth of the length: the FMUs' own part)."""
+    peak over the run, minus the same run's peak at a tenth of the length: the FMUs' own part). The native
+    FMUs: the same variables logged, and their own memory is C's, which tracemalloc does not see (with the
+    pythonfmu ones tracing their Python steps was 20 of this test's 23 s)."""
     import tracemalloc
     from harness.run import BYTES_PER_LOGGED_VALUE, run_scenario
     from harness.scenario import parse_scenario
+    fmu_dir = built_native_fmus(2)
     peaks = {}
-    for stop in (2.0, 2.0, 20.0):          # the first run (not counted) imports and caches what it needs
+    for k, stop in enumerate((2.0, 2.0, 20.0)):    # the first run (not counted) imports and caches what it needs
         raw = _raw()
         raw["stop_time"] = stop
         raw.pop("command")
         sc = parse_scenario(raw, f"mem{stop:g}")
-        tracemalloc.start()
-        run_scenario(sc, str(tmp_path / f"o{stop:g}"), fmu_dir=fmu_dir, progress=False)
-        peaks[stop] = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-    columns = len(open(tmp_path / "o20" / "timeseries.csv").readline().split(","))
+        if k:
+            tracemalloc.start()
+        run_scenario(sc, str(tmp_path / f"o{k}"), fmu_dir=fmu_dir, progress=False)
+        if k:
+            peaks[stop] = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+    columns = len(open(tmp_path / "o2" / "timeseries.csv").readline().split(","))
     per_value = (peaks[20.0] - peaks[2.0]) / ((2000 - 200) * columns)
     assert 8 < per_value <= BYTES_PER_LOGGED_VALUE, per_value
 

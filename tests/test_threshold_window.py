@@ -86,3 +86,44 @@ def test_design_runs_without_kinds_keep_the_pooled_median():
     chosen, table = choose(_runs(with_kinds=False), ["elevator"], 1.0, windows=(0.0, 4.0))
     assert "median_delay_by_kind_s" not in table["elevator"][1]
     assert chosen["elevator"]["window"] == 4.0
+
+
+def _script(name):
+    import importlib.util
+    import os
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts", f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_decay_rate_study_refilters_the_residual_exactly():
+    """scripts/decay_rate_study.py: the bank's recursion r_k = a r_k-1 + (1 - a) v_k run on a step v = b from
+    sample 1 on at one rate, re-filtered at another, is the closed form b (1 - a'^k) of that rate; at the same rate
+    it gives the residual back."""
+    study = _script("decay_rate_study")
+    n, b = 500, 3.0
+    k = np.arange(n)
+    for rate, new in ((0.5, 2.0), (2.0, 0.25), (1.0, 1.0)):
+        a, a2 = math.exp(-rate * STEP), math.exp(-new * STEP)
+        r = b * (1.0 - a ** k)                          # the step response at ``rate`` (r_0 = 0)
+        out = study.refilter(r, STEP, rate, new)
+        assert np.allclose(out, b * (1.0 - a2 ** k), rtol=0.0, atol=1e-9 * b), (rate, new)
+
+
+def test_stuck_visibility_healthy_actuator_is_the_closed_form_lag():
+    """scripts/stuck_visibility.py: the healthy actuator from x0 under a constant command u is u + (x0 - u)
+    exp(-(t - t0) / tau) (exact per step); with a rate limit it moves at that rate until the lag is slower; the
+    position limit clips the command."""
+    sv = _script("stuck_visibility")
+    t = np.arange(400) * STEP
+    cmd = np.full(400, 0.1)
+    out = sv.healthy_response(cmd, t, 100, 0.0, 0.5)
+    assert np.all(np.isnan(out[:100]))
+    assert np.allclose(out[100:], 0.1 * (1.0 - np.exp(-(t[100:] - t[100]) / 0.5)), atol=1e-12)
+    fast = sv.healthy_response(cmd, t, 0, 0.0, 0.01, rate_limit=1.0)
+    assert np.allclose(fast[:10], t[:10] * 1.0, atol=1e-12)         # 1 rad/s while the lag would be faster
+    assert fast[10] - fast[9] < 0.01 * 1.0                          # then the lag: (0.1 - 0.09)(1 - e^-1)
+    clipped = sv.healthy_response(cmd * 10.0, t, 0, 0.0, 0.01, limit=0.2)
+    assert clipped.max() <= 0.2 + 1e-12 and clipped[-1] == pytest.approx(0.2, rel=1e-9)

@@ -13,6 +13,9 @@ recursion (lambda' = lambda must give the logged residuals back). For each rate 
 command does it (:func:`harness.thresholds.choose`, the campaign's rule and design rate) and the detectability
 bound computed at the chosen (threshold, window) (:func:`harness.detectability.detectability_bound`).
 
+``--slope-windows T ...``: the same design for a test matched to a step instead of the windowed RMS, the
+least-squares slope of the integrated innovation over T s (:func:`slope_series`), on the thrust residual.
+
 Reads WORK/design_runs.pkl (written by the command under build/) and the campaign file; prints a markdown table.
 """
 import argparse
@@ -23,14 +26,36 @@ import sys
 import numpy as np
 
 
-def refilter(r, step, rate, new_rate):
-    """The residual of a bank of decay rate ``new_rate`` (1/s) from the logged one of rate ``rate``: ndarray."""
+def innovation(r, step, rate):
+    """The bank's innovation v_k = (r_k - a r_k-1) / (1 - a) (the residual's unit) from a logged residual of decay
+    rate ``rate`` (1/s); v_0 = r_0."""
     r = np.asarray(r, dtype=float)
     a = math.exp(-rate * step)
-    b = math.exp(-new_rate * step)
     v = np.empty_like(r)
     v[0] = r[0]
     v[1:] = (r[1:] - a * r[:-1]) / (1.0 - a)
+    return v
+
+
+def slope_series(r, step, rate, window):
+    """The step-matched alternative to the RMS test: the least-squares slope (per second) of the integrated
+    innovation S_k = dt sum_j<=k v_j over the last round(window / dt) samples (0 before the first full window).
+    A bias b from t0 on adds b (t - t0) to S, so the slope reads b once the window lies after t0; the noise of
+    the airspeed's difference quotient enters S once, not per step. ndarray (n,), the residual's unit."""
+    S = np.cumsum(innovation(r, step, rate)) * step
+    n = int(round(window / step))
+    j = np.arange(n) - (n - 1) / 2.0
+    w = j / np.sum(j * j) / step
+    out = np.zeros_like(S)
+    out[n - 1:] = np.convolve(S, w[::-1], mode="valid")
+    return out
+
+
+def refilter(r, step, rate, new_rate):
+    """The residual of a bank of decay rate ``new_rate`` (1/s) from the logged one of rate ``rate``: ndarray."""
+    r = np.asarray(r, dtype=float)
+    b = math.exp(-new_rate * step)
+    v = innovation(r, step, rate)
     from scipy.signal import lfilter
     out = np.empty_like(r)
     out[0] = r[0]
@@ -54,6 +79,8 @@ def main(argv=None):
     p.add_argument("campaign", help="the design campaign file (rule, design rate, target)")
     p.add_argument("--rate", type=float, default=None, help="the bank's decay rate, 1/s (default: the aircraft's)")
     p.add_argument("--rates", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="rates to study, 1/s")
+    p.add_argument("--slope-windows", type=float, nargs="*", default=[],
+                   help="windows (s) of the least-squares slope test (slope_series) to study on the thrust residual")
     args = p.parse_args(argv)
     from design.fdi.longitudinal_projection import DECAY_RATE
     from harness.campaign_file import CampaignError, load_campaign
@@ -103,6 +130,33 @@ def main(argv=None):
             o = bound[c]["overall"]
             print(f"| {lam:g} | {c} | {chosen[c]['window']:g} | {chosen[c]['threshold']:.4g} | {o['bias']:.4g} | "
                   f"{o['loss_of_effectiveness']:.4g} |")
+    if args.slope_windows:
+        # the slope test's threshold by the same rule at the same per-residual rate (the design rate shared by
+        # the bank's residuals): |x| is the test's rms at window 0
+        per = design_rate / len(channels)
+        print()
+        print(f"Least-squares slope test on the thrust innovation (rule {rule}, {per:g} per hour):")
+        print()
+        print("| slope window (s) | threshold | bias: detected, median (s) | loss: detected, median (s) | stuck: "
+              "detected, median (s) | bias bound (P 0.8, 20 s) |")
+        print("|---|---|---|---|---|---|")
+        for T in args.slope_windows:
+            mine = []
+            for run in runs:
+                q = dict(run)
+                q["residuals"] = {"thrust": slope_series(run["residuals"]["thrust"], run["step"], rate, T)}
+                mine.append(q)
+            chosen, table = choose(mine, ["thrust"], campaign.target_false_alarms_per_hour, windows=(0.0,),
+                                   rule=rule, design_rate=per)
+            row = table["thrust"][0]
+            cells = []
+            for kind in ("bias", "loss_of_effectiveness", "stuck"):
+                n = row.get("fault_runs_by_kind", {}).get(kind, 0)
+                d = row.get("median_delay_by_kind_s", {}).get(kind)
+                cells.append("-" if not n else
+                             f"{row['detected_by_kind'][kind]} of {n}, {'-' if d is None else f'{d:.2f}'}")
+            b = detectability_bound(mine, chosen)["thrust"]["overall"]["bias"]
+            print(f"| {T:g} | {row['threshold']:.4g} | " + " | ".join(cells) + f" | {b:.4g} |")
     return 0
 
 

@@ -127,3 +127,19 @@ def test_stuck_visibility_healthy_actuator_is_the_closed_form_lag():
     assert fast[10] - fast[9] < 0.01 * 1.0                          # then the lag: (0.1 - 0.09)(1 - e^-1)
     clipped = sv.healthy_response(cmd * 10.0, t, 0, 0.0, 0.01, limit=0.2)
     assert clipped.max() <= 0.2 + 1e-12 and clipped[-1] == pytest.approx(0.2, rel=1e-9)
+
+
+def test_the_slope_test_reads_a_bias_once_its_window_follows_the_onset():
+    """scripts/decay_rate_study.py slope_series: a step b in the innovation from sample k0 on (the bank's residual
+    b (1 - a^(k - k0 + 1)) there) makes the integrated innovation a ramp of slope b: the least-squares slope over
+    the last N samples is 0 while the window lies before k0 and b (to rounding) once it lies after."""
+    study = _script("decay_rate_study")
+    n, k0, b, rate, T = 3000, 1500, 2.5e4, 0.5, 2.0
+    a = math.exp(-rate * STEP)
+    k = np.arange(n)
+    r = np.where(k >= k0, b * (1.0 - a ** (k - k0 + 1)), 0.0)
+    s = study.slope_series(r, STEP, rate, T)
+    N = int(round(T / STEP))
+    assert np.allclose(s[N - 1:k0], 0.0, atol=1e-6 * b)
+    assert np.allclose(s[k0 + N - 1:], b, rtol=1e-9)
+    assert np.all(np.diff(s[k0 - 1:k0 + N]) >= -1e-6 * b)         # it rises monotonically in between

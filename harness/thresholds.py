@@ -21,8 +21,10 @@ design step may not import what it runs). One call does the whole chain, determi
    (:func:`tail_threshold`; never below the largest peak, so the bound holds too): the largest peak of a
    few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
    size sees. The window is the candidate with the highest detection probability of the design
-   campaign's faults on c (rms above tau within [onset, stop + grace)) among those with a median
-   delay <= 2 s (all, if none), the shorter window on a tie.
+   campaign's faults on c (rms above tau within [onset, stop + grace)) among those whose median design
+   delay is <= 2 s for each fault kind whose delay the filter sets (:data:`DELAY_KINDS`: biases and losses
+   of effectiveness, each on its own; all candidates, if none), the shorter window (rule "max") or the
+   lower threshold (rule "tail") on a tie.
 5. **Thresholds file** ``-o FILE``: the chosen (threshold, window) per residual with the provenance
    (campaign file and sha256, base seed, runs, seeds, flight hours, fault-free hours, the bound, the
    per-window table); ``python -m fmus build --thresholds FILE`` ships it as the FMU defaults.
@@ -49,6 +51,11 @@ from harness.campaign_file import CampaignError, load_campaign
 WINDOWS = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
 CONFIDENCE = 0.95
 MAX_MEDIAN_DELAY_S = 2.0
+#: The fault kinds whose detection delay the filter and the test set, each held to MAX_MEDIAN_DELAY_S on its own
+#: by the window choice: a bias and a loss of effectiveness act on the residual from the onset. A stuck
+#: surface is seen only once the manoeuvre moves the command away from the stuck position, so its delay is the
+#: manoeuvre's (docs/fdi-evaluation-projection.md).
+DELAY_KINDS = ("bias", "loss_of_effectiveness")
 #: Scales of the designed threshold at which the evaluation table gives the ROC.
 ROC_SCALES = (0.25, 0.5, 1.0, 2.0)
 
@@ -108,6 +115,7 @@ def design_run(campaign_raw, run_id, fmu_dir):
         out.update(status="completed", step=scenario.step_size, grace=scenario.grace,
                    turbulence=params["turbulence"],
                    faults=[(f.channel, f.start, f.stop) for f in scenario.faults],
+                   fault_kinds=[f.kind for f in scenario.faults],      # the window's delay criterion (choose)
                    residuals={c.split(".", 1)[1]: np.asarray(result.column(c), dtype=float)
                               for c in result.columns if c.startswith("residual.")},
                    # each residual's channel as the aircraft has it (actual deflection, rad, or thrust, N): the
@@ -242,7 +250,12 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
     chosen : {c: {"threshold", "window"}}
     table : {c: [{"window_s", "threshold", "fault_runs", "detected", "detection_probability",
         "median_delay_s", "fault_free_peak_by_turbulence": {level: largest rms while not excused},
-        "tail": the fit (rule "tail")}]}
+        "fault_runs_by_kind", "detected_by_kind", "median_delay_by_kind_s": {kind: ...} (runs with fault
+        kinds), "tail": the fit (rule "tail")}]}
+
+    The window: among the candidates that meet the delay criterion (:func:`meets_delay`: the median delay of
+    each kind of :data:`DELAY_KINDS` at most 2 s; all candidates if none does), the highest design detection
+    probability, then the tie-break of the rule.
     """
     from design.fdi.alarm import rms_series
     from harness.metrics import excused_mask, residual_of
@@ -274,31 +287,61 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
                 tau = peak if peak > 0.0 else 1e-12
             delays = []
             n_fault = 0
+            runs_by_kind, delays_by_kind = {}, {}
             for (t, faults, rms), run in zip(series, runs):
-                for f in faults:
+                kinds = run.get("fault_kinds") or [None] * len(faults)
+                for f, kind in zip(faults, kinds):
                     if residual_of(f.channel, [c]) is None:
                         continue
                     n_fault += 1
+                    if kind is not None:
+                        runs_by_kind[kind] = runs_by_kind.get(kind, 0) + 1
+                        delays_by_kind.setdefault(kind, [])
                     window = (t >= f.start) & (t < f.stop + run["grace"])
                     hits = np.flatnonzero(window & (rms > tau))
                     if hits.size:
                         delays.append(float(t[hits[0]] - f.start))
+                        if kind is not None:
+                            delays_by_kind[kind].append(delays[-1])
             row = {"window_s": T, "threshold": tau, "fault_runs": n_fault, "detected": len(delays),
                    "detection_probability": len(delays) / n_fault if n_fault else None,
                    "median_delay_s": float(np.median(delays)) if delays else None,
                    "fault_free_peak_by_turbulence": dict(sorted(by_level.items()))}
+            if runs_by_kind:
+                row["fault_runs_by_kind"] = dict(sorted(runs_by_kind.items()))
+                row["detected_by_kind"] = {k: len(v) for k, v in sorted(delays_by_kind.items())}
+                row["median_delay_by_kind_s"] = {k: float(np.median(v)) if v else None
+                                                 for k, v in sorted(delays_by_kind.items())}
             if fit is not None:
                 row["tail"] = fit
             rows.append(row)
         table[c] = rows
-        fast = [r for r in rows if r["median_delay_s"] is not None and r["median_delay_s"] <= MAX_MEDIAN_DELAY_S]
-        pool = fast or rows
+        pool = fast_windows(rows) or rows
         if rule == "tail":      # a tie in detection goes to the lowest threshold (a sustained bias b reads b)
             best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["threshold"], -r["window_s"]))
         else:
             best = max(pool, key=lambda r: ((r["detection_probability"] or 0.0), -r["window_s"]))
         chosen[c] = {"threshold": best["threshold"], "window": best["window_s"]}
     return chosen, table
+
+
+def meets_delay(row):
+    """Whether a candidate window meets the delay criterion of the choice: the median design delay (s, over the
+    detected design faults) of each kind of :data:`DELAY_KINDS` that the design has on the residual is at most
+    :data:`MAX_MEDIAN_DELAY_S`; for design runs without fault kinds (saved before they were recorded), the
+    median over all the residual's faults."""
+    by_kind = row.get("median_delay_by_kind_s")
+    if by_kind is None:
+        return row["median_delay_s"] is not None and row["median_delay_s"] <= MAX_MEDIAN_DELAY_S
+    kinds = [k for k in DELAY_KINDS if row["fault_runs_by_kind"].get(k)]
+    if not kinds:           # only stuck faults on this residual: the pooled median
+        return row["median_delay_s"] is not None and row["median_delay_s"] <= MAX_MEDIAN_DELAY_S
+    return all(by_kind[k] is not None and by_kind[k] <= MAX_MEDIAN_DELAY_S for k in kinds)
+
+
+def fast_windows(rows):
+    """The candidate rows of one residual that meet :func:`meets_delay` (list, possibly empty)."""
+    return [r for r in rows if meets_delay(r)]
 
 
 DESIGN_RUNS_FILE = "design_runs.pkl"

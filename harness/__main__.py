@@ -172,7 +172,7 @@ def cmd_thresholds(args):
     if not args.campaign or not args.output:
         raise ValueError("campaign: give the design campaign and -o FILE (or --evaluate-only FILE)")
     doc = design_thresholds(args.campaign, args.output, args.fmus, workers=args.workers,
-                            evaluation_path=args.evaluation, work_dir=work)
+                            evaluation_path=args.evaluation, work_dir=work, design_runs_path=args.design_runs)
     prov = doc["provenance"]
     for c, e in doc["channels"].items():
         print(f"residual.{c}: threshold {e['threshold']:.4g}, window {e['window']:g} s")
@@ -306,6 +306,9 @@ def build_parser():
     p.add_argument("--artifacts", type=output_dir, default=None,
                    help="with --evaluate-only: design artifacts folder of the FMU build (default build/design)")
     p.add_argument("--progress", action="store_true", help="with --evaluate-only: the campaign's progress bar")
+    p.add_argument("--design-runs", metavar="PKL", default=None,
+                   help="the design runs an earlier call saved for this campaign (WORK/design_runs.pkl, checked "
+                        "run by run against the campaign) instead of running them again")
     p.set_defaults(func=cmd_thresholds)
     return parser
 

@@ -21,6 +21,8 @@ Format (SI units; every key is checked, an unknown one is an error naming it)::
                                      # design) or "tail" (its exceedance tail extrapolated to a rate)
     design_false_alarms_per_hour = 1.0              # "tail": the rate the thresholds are designed for (all
                                      # residuals together; default the target)
+    design_rate_shares = {rudder = 2.0}             # "tail", optional: each residual's share of that rate, as
+                                     # weights > 0 (a residual not named: 1; default: equal shares)
     [sample]                         # a distribution (below) or a constant for each entry
     fault_channel = {choices = ["elevator", "thrust", "none"], weights = [2, 2, 1]}   # "none": fault-free run
     fault_kind = {choices = ["loss_of_effectiveness", "bias", "stuck"]}
@@ -65,7 +67,7 @@ SAMPLED = ("fault_channel", "fault_kind", "onset", "duration", "magnitude", "spe
 TOP_KEYS = {"name", "description", "aircraft", "runs", "base_seed", "stop_time", "step_size", "controller",
             "command", "fdi", "sample", "substeps"}
 FDI_KEYS = {"thresholds", "grace", "bank", "target_false_alarms_per_hour", "roc_points", "roc_range", "threshold_rule",
-            "design_false_alarms_per_hour"}
+            "design_false_alarms_per_hour", "design_rate_shares"}
 DEFAULTS = {"fault_channel": "none", "fault_kind": "loss_of_effectiveness", "onset": 0.0, "duration": math.inf,
             "speed": 25.0, "altitude": 100.0, "gamma": 0.0, "turbulence": "none", "noise": 0.0,
             "wind_north": 0.0, "wind_east": 0.0, "wind_down": 0.0, "mass_scale": 1.0, "aero_scale": 1.0}
@@ -262,6 +264,27 @@ def _int(raw, key, default=None, minimum=0, maximum=None):
     return v
 
 
+def check_rate_shares(shares, rule):
+    """CampaignError (one line naming the key) unless ``[fdi] design_rate_shares`` is absent (None) or a table of
+    residual = weight: each name a channel of models.faults or channels joined by "+" (a group residual of the
+    full bank, e.g. "right_aileron+left_aileron"), each weight a finite number > 0, and the rule "tail" (the
+    shares divide the tail rule's design rate; the rule "max" has none). Whether each name is a residual of the
+    bank the campaign flies is checked by ``python -m harness thresholds`` before any run."""
+    if shares is None:
+        return
+    if not isinstance(shares, dict) or not shares:
+        raise CampaignError("fdi.design_rate_shares: must be a table of residual = weight > 0")
+    if rule != "tail":
+        raise CampaignError("fdi.design_rate_shares: only with threshold_rule = \"tail\" (it divides the tail "
+                            "rule's design rate)")
+    for name, w in shares.items():
+        if not all(part in CHANNELS for part in str(name).split("+")):
+            raise CampaignError(f"fdi.design_rate_shares.{name}: not a residual; a channel ({', '.join(CHANNELS)}) "
+                                "or channels joined by \"+\"")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w > 0):
+            raise CampaignError(f"fdi.design_rate_shares.{name}: must be a number > 0, got {w!r}")
+
+
 def parse_campaign(raw, default_name="campaign"):
     """Check a parsed campaign table -> Campaign (see the module docstring)."""
     check_known_keys(raw, TOP_KEYS, "", CampaignError, top="campaign")
@@ -284,6 +307,7 @@ def parse_campaign(raw, default_name="campaign"):
     if isinstance(design_rate, bool) or not isinstance(design_rate, (int, float)) or not (
             math.isfinite(design_rate) and design_rate > 0):
         raise CampaignError(f"fdi.design_false_alarms_per_hour: must be a number > 0, got {design_rate!r}")
+    check_rate_shares(fdi.get("design_rate_shares"), rule)
     points = fdi.get("roc_points", 60)
     if isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= 1000:
         raise CampaignError(f"fdi.roc_points: must be an integer in [2, 1000], got {points!r}")

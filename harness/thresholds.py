@@ -18,8 +18,8 @@ design step may not import what it runs). One call does the whole chain, determi
    their grace): the smallest threshold with no false alarm in the design campaign, so the upper bound
    is 2.996 / H. With ``[fdi] threshold_rule = "tail"`` the threshold is instead extrapolated from the
    exceedance tail of the per-run peaks to ``design_false_alarms_per_hour`` shared among the residuals
-   (:func:`tail_threshold`; never below the largest peak, so the bound holds too): the largest peak of a
-   few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
+   (equally, or by the weights ``[fdi] design_rate_shares``; :func:`tail_threshold`; never below the
+   largest peak, so the bound holds too): the largest peak of a few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
    size sees. The window is the candidate with the highest detection probability of the design
    campaign's faults on c (rms above tau within [onset, stop + grace)) among those whose median design
    delay is <= 2 s for each fault kind whose delay the filter sets (:data:`DELAY_KINDS`: biases and losses
@@ -235,13 +235,14 @@ def tail_threshold(peaks, steps, hours, rate, k=TAIL_RUNS):
                         "largest_peak": float(x[0]), "hours": float(hours), "rate_per_hour": float(rate)}
 
 
-def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None):
+def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None, shares=None):
     """The per-residual (threshold, window) and the per-window table from the design runs.
 
     ``rule``: "max", the threshold is the largest rms of the design runs while the residual is not excused (no
     design false alarm), a tie in detection goes to the shorter window; "tail", :func:`tail_threshold` with
-    the design rate ``design_rate`` (per hour, all residuals together, default ``target``) shared equally
-    among the residuals, a tie in detection goes to the lower threshold. Either counts every time the
+    the design rate ``design_rate`` (per hour, all residuals together, default ``target``) shared among the
+    residuals (:func:`residual_rates`: equally, or by the weights ``shares``), a tie in detection goes to the
+    lower threshold. Either counts every time the
     residual is not excused, the other channels' faults included (an alarm there is a false alarm, as in the
     evaluation).
 
@@ -260,8 +261,9 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
     from design.fdi.alarm import rms_series
     from harness.metrics import excused_mask, residual_of
     chosen, table = {}, {}
-    per_residual = (target if design_rate is None else design_rate) / len(channels)
+    rates = residual_rates(target if design_rate is None else design_rate, channels, shares)
     for c in channels:
+        per_residual = rates[c]
         rows = []
         for T in windows:
             peak, series, by_level = 0.0, [], {}
@@ -325,6 +327,25 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
     return chosen, table
 
 
+def residual_rates(design_rate, channels, shares=None):
+    """Each residual's part of the tail rule's design rate (per hour): ``design_rate`` shared in proportion to
+    the weights ``shares`` ({residual: weight > 0}, ``[fdi] design_rate_shares``; a residual not named weighs
+    1), equally without them (None: design_rate / len(channels), the former rule). The parts sum to
+    ``design_rate``, so the total budget the design states is unchanged by the sharing.
+
+    Raises CampaignError (one line naming the key) for a share of no residual of ``channels``.
+    """
+    if not shares:
+        return {c: design_rate / len(channels) for c in channels}
+    unknown = sorted(set(shares) - set(channels))
+    if unknown:
+        raise CampaignError(f"fdi.design_rate_shares.{unknown[0]}: not a residual of this bank; its residuals: "
+                            f"{', '.join(channels)}")
+    weights = {c: float(shares.get(c, 1.0)) for c in channels}
+    total = sum(weights.values())
+    return {c: design_rate * w / total for c, w in weights.items()}
+
+
 def meets_delay(row):
     """Whether a candidate window meets the delay criterion of the choice: the median design delay (s, over the
     detected design faults) of each kind of :data:`DELAY_KINDS` that the design has on the residual is at most
@@ -385,9 +406,44 @@ def _sha256(path):
         return hashlib.sha256(fh.read()).hexdigest()
 
 
+def check_design_runs(runs, campaign, where="--design-runs"):
+    """CampaignError (one line) unless ``runs`` (:func:`load_design_runs`) are the design runs of ``campaign``:
+    one completed run per run id in order, each with the faults (channel, onset, end), turbulence level, time
+    step and length the campaign samples for it (the onsets are continuous draws of its seeds, so 600 of them
+    agree only for the same base seed and distribution). Runs saved without their fault kinds get them from
+    the campaign (the kinds it samples for those runs). Returns the runs."""
+    if not isinstance(runs, list) or len(runs) != campaign.runs:
+        raise CampaignError(f"{where}: {len(runs) if isinstance(runs, list) else 'no'} design runs; the campaign "
+                            f"{campaign.name} has {campaign.runs}")
+    for i, run in enumerate(runs):
+        scenario, params = campaign.scenario(i)
+        faults = [(f.channel, f.start, f.stop) for f in scenario.faults]
+        same = (isinstance(run, dict) and run.get("run_id") == i and run.get("status") == "completed"
+                and [tuple(f) for f in run.get("faults", ())] == faults
+                and run.get("turbulence") == params["turbulence"] and run.get("step") == scenario.step_size
+                and abs(float(run["time"][-1]) - scenario.stop_time) <= scenario.step_size)
+        if not same:
+            raise CampaignError(f"{where}: run {i} is not the campaign {campaign.name}'s run {i} (its faults, "
+                                "turbulence, step or length differ)")
+        if "fault_kinds" not in run:
+            run["fault_kinds"] = [f.kind for f in scenario.faults]
+    return runs
+
+
+def bank_residuals(fdi_fmu_path):
+    """The residual names of an FDI FMU (its ``residual.*`` outputs, sorted)."""
+    from fmpy import read_model_description
+    md = read_model_description(fdi_fmu_path)
+    return sorted(v.name.split(".", 1)[1] for v in md.modelVariables if v.name.startswith("residual."))
+
+
 def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluation_path=None, work_dir=None,
-                      log=sys.stderr):
+                      log=sys.stderr, design_runs_path=None):
     """Run the design (and the evaluation) of the alarm thresholds; returns the thresholds document.
+
+    ``design_runs_path``: the design runs saved by an earlier call on this campaign (``WORK/design_runs.pkl``),
+    used instead of running them again (:func:`check_design_runs`): the choice's keys of ``[fdi]``
+    (threshold_rule, design_false_alarms_per_hour, design_rate_shares) do not change the runs.
 
     Raises CampaignError (one line) for a bad or too small campaign, shared seeds, a failed run.
     """
@@ -419,21 +475,36 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
     bank = scenario.fdi_bank          # the alarm bank of the FDI FMU the runs fly (design.fdi.alarm BANKS)
     if evaluation is not None:
         check_same_bank(evaluation, bank)
+    saved = None
+    if design_runs_path is not None:       # checked before anything is built
+        try:
+            saved = load_design_runs(design_runs_path)
+        except Exception as err:        # a missing file, pickle.UnpicklingError and the like: one line
+            raise CampaignError(f"--design-runs: cannot read {design_runs_path}: {type(err).__name__}") from None
+        saved = check_design_runs(saved, campaign)
     if fmu_dir is None:         # the native FMUs (their alarm defaults do not matter: the residuals are kept)
         fmu_dir = os.path.join(work_dir, "design_fmus")
         build_bank_fmus(fmu_dir, campaign.raw["aircraft"], bank, None, log)
     fmu_dir = os.path.abspath(fmu_dir)
     paths = locate_fmus(scenario, fmu_dir, build_missing=True, log=log)
-    if log is not None:
-        log.write(f"thresholds: design campaign {campaign.name}: {campaign.runs} runs, {have:.2f} fault-free "
-                  f"flight hours (>= {need:.2f} h for a {CONFIDENCE:.0%} bound of {target:g}/h)\n")
-        log.flush()
-    runs = run_design_campaign(campaign, fmu_dir, workers, log)
-    save_design_runs(runs, os.path.join(work_dir, DESIGN_RUNS_FILE))
-    channels = sorted(runs[0]["residuals"])
     rule = campaign.raw.get("fdi", {}).get("threshold_rule", "max")
     design_rate = float(campaign.raw.get("fdi", {}).get("design_false_alarms_per_hour", target))
-    chosen, table = choose(runs, channels, target, rule=rule, design_rate=design_rate)
+    shares = campaign.raw.get("fdi", {}).get("design_rate_shares")
+    residual_rates(design_rate, bank_residuals(paths[FDI_KEYS[bank]]), shares)   # a bad name: before any run
+    if saved is not None:
+        runs = saved
+        if log is not None:
+            log.write(f"thresholds: design campaign {campaign.name}: the {len(runs)} design runs of "
+                      f"{design_runs_path}\n")
+    else:
+        if log is not None:
+            log.write(f"thresholds: design campaign {campaign.name}: {campaign.runs} runs, {have:.2f} fault-free "
+                      f"flight hours (>= {need:.2f} h for a {CONFIDENCE:.0%} bound of {target:g}/h)\n")
+            log.flush()
+        runs = run_design_campaign(campaign, fmu_dir, workers, log)
+        save_design_runs(runs, os.path.join(work_dir, DESIGN_RUNS_FILE))
+    channels = sorted(runs[0]["residuals"])
+    chosen, table = choose(runs, channels, target, rule=rule, design_rate=design_rate, shares=shares)
     from harness.detectability import detectability_bound
     bound = detectability_bound(runs, chosen)
     hours = sum(r["time"][-1] - r["time"][0] for r in runs) / 3600.0
@@ -446,6 +517,9 @@ def design_thresholds(campaign_path, out_path, fmu_dir=None, workers=2, evaluati
                "seeds": run_seeds(campaign), "flight_hours": hours, "fault_free_hours": have,
                "design_false_alarms": 0, "target_false_alarms_per_hour": target, "confidence": CONFIDENCE,
                "threshold_rule": rule, "design_false_alarms_per_hour": design_rate,
+               **({"design_runs_file": os.path.relpath(design_runs_path)} if saved is not None else {}),
+               **({"design_rate_shares": dict(shares),
+                   "design_rate_per_residual": residual_rates(design_rate, channels, shares)} if shares else {}),
                "upper_bound_per_hour": rate_upper_bound(0, have, CONFIDENCE),
                "fdi_fmu_sha256": _sha256(paths[FDI_KEYS[bank]]),
                "candidates": table, "detectability_bound": bound,

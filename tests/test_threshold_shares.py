@@ -158,3 +158,24 @@ def test_an_unreadable_design_runs_file_exits_2_with_one_line(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert not (tmp_path / "t.json").exists()
+
+
+def test_the_committed_full_bank_file_uses_its_campaigns_shares():
+    """fmus/thresholds/faser_full.json: the shares and rate its provenance records are its design campaign
+    file's, each chosen candidate's tail fit is at that residual's part of the rate (recomputed here from the
+    campaign's weights), and each threshold is the fit's level, never below the largest design peak."""
+    import json
+    import tomllib
+    doc = json.load(open(os.path.join(REPO, "fmus", "thresholds", "faser_full.json")))
+    prov = doc["provenance"]
+    fdi = tomllib.load(open(os.path.join(REPO, prov["campaign"]), "rb"))["fdi"]
+    assert prov["design_false_alarms_per_hour"] == fdi["design_false_alarms_per_hour"]
+    assert prov.get("design_rate_shares") == fdi.get("design_rate_shares")
+    weights = {c: float((fdi.get("design_rate_shares") or {}).get(c, 1.0)) for c in doc["channels"]}
+    for c, e in doc["channels"].items():
+        row = [r for r in prov["candidates"][c] if r["window_s"] == e["window"]]
+        assert len(row) == 1, c
+        fit = row[0]["tail"]
+        part = fdi["design_false_alarms_per_hour"] * weights[c] / sum(weights.values())
+        assert fit["rate_per_hour"] == pytest.approx(part, rel=1e-12), c
+        assert e["threshold"] == max(fit["extrapolated"], fit["largest_peak"]), c

@@ -19,9 +19,9 @@ design step may not import what it runs). One call does the whole chain, determi
    is 2.996 / H. With ``[fdi] threshold_rule = "tail"`` the threshold is instead extrapolated from the
    exceedance tail of the per-run peaks to ``design_false_alarms_per_hour`` shared among the residuals
    (equally, or by the weights ``[fdi] design_rate_shares``; :func:`tail_threshold`; never below the
-   largest peak, so the bound holds too): the largest peak of a few hundred runs is exceeded by about one new run in that many, which a held-out campaign of the same
-   size sees. The window is the candidate with the highest detection probability of the design
-   campaign's faults on c (rms above tau within [onset, stop + grace)) among those whose median design
+   largest peak, so the bound holds too): the largest peak of a few hundred runs is exceeded by about one
+   new run in that many, which a held-out campaign of the same size sees. The window is the candidate with
+   the highest detection probability of the design campaign's faults on c (rms above tau within [onset, stop + grace)) among those whose median design
    delay is <= 2 s for each fault kind whose delay the filter sets (:data:`DELAY_KINDS`: biases and losses
    of effectiveness, each on its own; all candidates, if none), the shorter window (rule "max") or the
    lower threshold (rule "tail") on a tie.
@@ -242,9 +242,8 @@ def choose(runs, channels, target, windows=WINDOWS, rule="max", design_rate=None
     design false alarm), a tie in detection goes to the shorter window; "tail", :func:`tail_threshold` with
     the design rate ``design_rate`` (per hour, all residuals together, default ``target``) shared among the
     residuals (:func:`residual_rates`: equally, or by the weights ``shares``), a tie in detection goes to the
-    lower threshold. Either counts every time the
-    residual is not excused, the other channels' faults included (an alarm there is a false alarm, as in the
-    evaluation).
+    lower threshold. Either counts every time the residual is not excused, the other channels' faults
+    included (an alarm there is a false alarm, as in the evaluation).
 
     Returns
     -------

@@ -22,9 +22,9 @@ design step may not import what it runs). One call does the whole chain, determi
    largest peak, so the bound holds too): the largest peak of a few hundred runs is exceeded by about one
    new run in that many, which a held-out campaign of the same size sees. The window is the candidate with
    the highest detection probability of the design campaign's faults on c (rms above tau within
-   [onset, stop + grace)) among those whose median design delay is <= 2 s for each fault kind whose delay the filter sets (:data:`DELAY_KINDS`: biases and losses
-   of effectiveness, each on its own; all candidates, if none), the shorter window (rule "max") or the
-   lower threshold (rule "tail") on a tie.
+   [onset, stop + grace)) among those whose median design delay is <= 2 s for each fault kind whose delay
+   the filter sets (:data:`DELAY_KINDS`: biases and losses of effectiveness, each on its own; all
+   candidates, if none), the shorter window (rule "max") or the lower threshold (rule "tail") on a tie.
 5. **Thresholds file** ``-o FILE``: the chosen (threshold, window) per residual with the provenance
    (campaign file and sha256, base seed, runs, seeds, flight hours, fault-free hours, the bound, the
    per-window table); ``python -m fmus build --thresholds FILE`` ships it as the FMU defaults.

@@ -59,6 +59,26 @@ def fault_schedule(scenario):
     return FaultSchedule([TimedFault(f.channel, f.kind, f.start, f.stop, f.magnitude) for f in scenario.faults])
 
 
+def faults_lookup(schedule):
+    """``schedule.at`` as a function of t (s) that builds each distinct ChannelFaults once.
+
+    Without a time-varying additive signal (a callable magnitude) the faults at t depend only on which of the
+    schedule's faults are active, so the ChannelFaults made the first time a set of active faults is seen is
+    returned again for every later t with the same set (the same numbers; the closed loop only reads it).
+    """
+    if any(callable(f.magnitude) for f in schedule.faults):
+        return schedule.at
+    made = {}
+
+    def at(t):
+        key = tuple(f.active(t) for f in schedule.faults)
+        faults = made.get(key)
+        if faults is None:
+            faults = made[key] = schedule.at(t)
+        return faults
+    return at
+
+
 @dataclass
 class ClosedLoopResult:
     """Time series of one run, sampled at t_k = k dt (k = 0..n-1).
@@ -191,7 +211,7 @@ def simulate_closed_loop(controller, filter_bank, plant, scenario, scheduling, p
     gamma0, V0 = trim["gamma_rad"], trim["speed_m_s"]
     dt = scenario.step_size
     n = int(round(scenario.stop_time / dt)) + 1
-    sched = fault_schedule(scenario)
+    faults_at = faults_lookup(fault_schedule(scenario))
     if filter_bank is not None:
         fb_outputs = _bank_names(filter_bank, "outputs")
         fb_inputs = _bank_names(filter_bank, "inputs")
@@ -223,7 +243,7 @@ def simulate_closed_loop(controller, filter_bank, plant, scenario, scheduling, p
         from models.atmosphere import G0
     for k in range(n):
         tk = t[k]
-        faults = sched.at(tk)
+        faults = faults_at(tk)
         y = plant.outputs(x, faults)
         for name in LOGGED:
             sig[name][k] = y[name]

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from design.fdi.affine_lpv import affine_eval
 from models.atmosphere import G0, density, isa
 from models.derivative_aero import ENTRIES
 
@@ -201,8 +202,11 @@ class StabilizerFDIModel:
         return np.array(self.scheduling.values(V, alpha, theta, h))
 
     def matrices(self, rho):
-        """(A(rho) (5, 5), B(rho) (5, 4))."""
-        return self.A[0] + np.tensordot(rho, self.A[1:], axes=1), self.B[0] + np.tensordot(rho, self.B[1:], axes=1)
+        """(A(rho) (5, 5), B(rho) (5, 4)); rho (9,).
+
+        ``affine_eval`` multiplies as ``np.tensordot(rho, A[1:], axes=1)`` does (the same numbers) without its
+        set-up per call: the pulse comparisons and the LPV plant call this per right-hand side."""
+        return affine_eval(self.A, rho), affine_eval(self.B, rho)
 
     def derivative(self, x, u, rho=None):
         """x' of the LPV model at state x (5,), inputs u (4,) (the fictitious input is u[3] = 1)."""

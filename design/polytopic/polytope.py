@@ -200,6 +200,16 @@ def vertex_weights(parameters, theta):
                      for bits in itertools.product((0, 1), repeat=len(parameters))])
 
 
+def weighted_sum(w, X):
+    """sum_i w_i X_i for weights w (k,) and matrices X (k, ...), shape X.shape[1:].
+
+    The product ``np.tensordot(w, X, axes=1)`` computes (the same numbers: one ``np.dot`` of w as a row and X
+    flattened), without its set-up per call; the gains and matrices are evaluated per grid point and time step.
+    """
+    w, X = np.asarray(w), np.asarray(X)
+    return np.dot(w.reshape(1, w.size), X.reshape(X.shape[0], -1)).reshape(X.shape[1:])
+
+
 @dataclass
 class PolytopicModel:
     """sum_i alpha_i E_i x' = sum_i alpha_i (A_i x + B_i u)  (Eq. 6 / Eq. 19).
@@ -228,8 +238,7 @@ class PolytopicModel:
     def matrices(self, theta):
         """(E, A, B) = sum_i alpha_i(theta) (E_i, A_i, B_i)."""
         w = self.weights(theta)
-        return (np.tensordot(w, self.E, axes=1), np.tensordot(w, self.A, axes=1),
-                np.tensordot(w, self.B, axes=1))
+        return weighted_sum(w, self.E), weighted_sum(w, self.A), weighted_sum(w, self.B)
 
     def state_space(self, theta):
         """(E^-1 A, E^-1 B) of the interpolated matrices at theta."""

@@ -47,7 +47,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from design.polytopic.polytope import vertices
+from design.polytopic.polytope import vertices, weighted_sum
 
 LMI_MARGIN = 1e-7
 DEFAULT_SOLVER = "CLARABEL"
@@ -136,8 +136,8 @@ class GainScheduledFeedback:
     def transformed_gain(self, theta):
         """F~(theta) = M(theta) E(theta)^-T X^-1, shape (m, n)."""
         w = self.polytope.weights(theta)
-        M = np.tensordot(w, self.M, axes=1)
-        E = np.tensordot(w, self.polytope.E, axes=1)
+        M = weighted_sum(w, self.M)
+        E = weighted_sum(w, self.polytope.E)
         return np.linalg.solve(self.X, np.linalg.solve(E, M.T)).T     # M E^-T X^-1 (X symmetric)
 
     def gain(self, theta):

@@ -46,6 +46,7 @@ elevator 2 deg up (trailing edge up, -2 deg) on [1, 4) s, 2 deg down on
 [4, 7) s, then trim. 30 s, sampled every 0.02 s; RK45 with rtol 1e-8,
 integrated piecewise between the input switching times.
 """
+import bisect
 import math
 
 import numpy as np
@@ -92,6 +93,8 @@ class GridInterpolator:
         self.theta_column = theta_column
         self.speeds = q.grid.speeds
         self.alphas = q.grid.alphas
+        self._speed_points = [float(v) for v in self.speeds]
+        self._alpha_points = [float(a) for a in self.alphas]
         nV, nA = len(self.speeds), len(self.alphas)
         self.A = q.A.reshape(nV, nA, 4, 4)
         self.B = q.B.reshape(nV, nA, 4, 4)
@@ -100,17 +103,21 @@ class GridInterpolator:
         self.x1 = q.grid.x1.reshape(nV, nA, 2)
         self.left_grid = False
 
-    def _cell(self, axis, value):
+    def _cell(self, axis, points, value):
+        """(i, fraction) of ``value`` in the sorted grid ``axis`` (ndarray; ``points``: the same as a list), clamped.
+
+        ``bisect_right`` on the list finds the index ``np.searchsorted(axis, v, side="right")`` does, without
+        numpy's cost per scalar call (the blended derivative calls this twice per right-hand side)."""
         v = min(max(value, axis[0]), axis[-1])
         if v != value:
             self.left_grid = True
-        i = int(np.clip(np.searchsorted(axis, v, side="right") - 1, 0, len(axis) - 2))
+        i = min(max(bisect.bisect_right(points, v) - 1, 0), len(axis) - 2)
         return i, (v - axis[i]) / (axis[i + 1] - axis[i])
 
     def corners(self, V, alpha):
         """[(i, j, weight)] of the four corners of the cell of (V, alpha) (clamped to the grid)."""
-        i, s = self._cell(self.speeds, V)
-        j, r = self._cell(self.alphas, alpha)
+        i, s = self._cell(self.speeds, self._speed_points, V)
+        j, r = self._cell(self.alphas, self._alpha_points, alpha)
         return ((i, j, (1 - s) * (1 - r)), (i + 1, j, s * (1 - r)), (i, j + 1, (1 - s) * r),
                 (i + 1, j + 1, s * r))
 

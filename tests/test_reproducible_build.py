@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from fmu_test_support import ARTIFACTS, built_fmus, design_log
+from fmu_test_support import ARTIFACTS, design_artifacts, design_log
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TIMING_KEYS = ("time_s", "elapsed", "wall_time", "timestamp", "datetime", "_date")
@@ -40,7 +40,7 @@ def _shared_build(out):
     so they are not the ones compared.)"""
     from fmus.build import build_fmus
     from fmus.components import DESIGN_STEPS
-    built_fmus()                                           # the shared artifacts, designed from scratch
+    design_artifacts("faser")          # the shared artifacts, designed from scratch (the shared FMUs are not needed)
     log = design_log("faser")
     for name in DESIGN_STEPS:
         assert log.count(f"fmus build: {name} {DESIGNED}") >= 1, (name, log)

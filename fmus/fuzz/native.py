@@ -40,9 +40,9 @@ def build_driver(unzipped, out, object_cache=None):
     """Compile the sanitized driver of the FMU extracted in ``unzipped`` into ``out``; returns the FMI version.
 
     ``object_cache``: a folder where the objects are kept by content (the compiler flags, the source and the
-    headers it may include), so that a pass over many FMUs compiles once the sources that do not include the
-    FMU's generated ``model_data.h`` (runtime, plant, FMI API, driver: the same in every FMU), and a second
-    driver of the same FMU compiles nothing.
+    headers it may include), so that a second driver of the same FMU compiles nothing. Across FMUs the shared
+    sources (runtime, plant, FMI API) are compiled once per FMU: their headers include the FMU's own
+    ``model_names.h`` (its symbol prefix), so their objects differ from one FMU to the next.
     """
     cc = os.environ.get("CC", "cc")
     version, files = fmu_sources(unzipped)

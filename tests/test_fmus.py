@@ -100,6 +100,50 @@ def test_fmus_carry_the_project_code_they_import(fmu_dir):
     assert "models/plant.py" in manifest["files"]
 
 
+def test_the_project_code_check_is_remembered_yet_sees_a_changed_manifest_or_module(fmu_dir, tmp_path):
+    """The comparison of the loaded project modules with an FMU's manifest (ProjectSlave.check_project_code),
+    made once per process for the same manifest file and loaded modules: the FMU's own manifest gives no warning
+    for this checkout's modules; a manifest rewritten with another digest for models/plant.py, or a module of
+    the project imported (or removed) since, is compared again. Truth: sha256 of the files themselves."""
+    import json
+    import types
+    from fmus.pythonfmu.slave_base import _project_code_warnings
+
+    def check(path):
+        st = os.stat(path)
+        return _project_code_warnings(str(path), (st.st_size, st.st_mtime_ns, st.st_ino))
+
+    with zipfile.ZipFile(_path(fmu_dir, "fdi_filter_bank")) as z:
+        manifest = json.loads(z.read("resources/project_code.json"))
+    import models.plant
+    assert manifest["files"]["models/plant.py"] == hashlib.sha256(open(models.plant.__file__, "rb").read()).hexdigest()
+    path = tmp_path / "project_code.json"
+
+    def write(files):                  # a new file each time (os.replace), as a rebuild writes it
+        (tmp_path / "new.json").write_text(json.dumps(dict(manifest, files=files)))
+        os.replace(tmp_path / "new.json", path)
+    write(manifest["files"])
+    assert check(path) == () and check(path) == ()
+    write(dict(manifest["files"], **{"models/plant.py": "0" * 64}))
+    warnings = check(path)
+    assert len(warnings) == 1 and warnings[0].startswith("models/plant.py: the loaded copy"), warnings
+    write(manifest["files"])
+    assert check(path) == ()
+    probe = tmp_path / "probe.py"            # a project module loaded after the last check, not the FMU's copy
+    probe.write_text("X = 1\n")
+    write(dict(manifest["files"], **{"models/_check_probe.py": "0" * 64}))
+    assert check(path) == ()
+    module = types.ModuleType("models._check_probe")
+    module.__file__ = str(probe)
+    sys.modules["models._check_probe"] = module
+    try:
+        warnings = check(path)
+        assert len(warnings) == 1 and warnings[0].startswith("models/_check_probe.py:"), warnings
+    finally:
+        del sys.modules["models._check_probe"]
+    assert check(path) == ()
+
+
 def _trim_state():
     from fmus.components import initial_state_from_trim
     from design.flight.trim import trim

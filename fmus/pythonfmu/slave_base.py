@@ -764,29 +764,23 @@ class ProjectSlave(Fmi2Slave):
         vendored file); a loaded module whose file differs is logged as a
         warning naming the file (the FMUs are stale: rebuild them).
 
+        The comparison is made once per process for the same manifest file (path, size, modification time,
+        inode) and the same loaded project modules (:func:`_project_code_warnings`); every instance logs its
+        warnings.
+
         Returns
         -------
         list of str, the warnings (also in ``project_code_warnings``)
         """
-        warnings = []
         try:
-            manifest = self.load_json_resource(MANIFEST)
+            path = self.resource_path(MANIFEST)
+            st = os.stat(path)
+        except (SlaveConfigurationError, OSError):
+            return []
+        try:
+            warnings = list(_project_code_warnings(path, (st.st_size, st.st_mtime_ns, st.st_ino)))
         except SlaveConfigurationError:
-            return warnings
-        for name, module in list(sys.modules.items()):
-            if name.partition(".")[0] not in PROJECT_PACKAGES:
-                continue
-            path = getattr(module, "__file__", None)
-            if not path:
-                continue
-            rel = name.replace(".", "/") + ("/__init__.py" if path.endswith("__init__.py") else ".py")
-            expected = manifest.get("files", {}).get(rel)
-            if expected is None:
-                continue
-            digest = _loaded_file_digest(path)
-            if digest is not None and digest != expected:
-                warnings.append(f"{rel}: the loaded copy ({path}) differs from this FMU's resources copy; "
-                                f"rebuild the FMUs (python -m fmus build)")
+            return []
         for w in warnings:
             self.log(f"{self.instance_name}: {w}", Fmi2Status.warning)
         self.project_code_warnings = warnings
@@ -887,6 +881,56 @@ class ProjectSlave(Fmi2Slave):
                     with open(path, "rb") as fh:
                         h.update(fh.read())
         return uuid.uuid5(_GUID_NAMESPACE, h.hexdigest())
+
+
+#: {(manifest path, its (size, mtime_ns, inode)): (len(sys.modules), the loaded project modules as (name,
+#: module) pairs, the warnings)}: the last comparison made with each manifest file (see _project_code_warnings).
+_PROJECT_CODE_CHECKS = {}
+
+
+def _loaded_project_modules():
+    """(name, module) of every loaded module of PROJECT_PACKAGES that has a file, in sys.modules order."""
+    return tuple((name, module) for name, module in list(sys.modules.items())
+                 if name.partition(".")[0] in PROJECT_PACKAGES and getattr(module, "__file__", None))
+
+
+def _project_code_warnings(path, stamp):
+    """The warnings of :meth:`ProjectSlave.check_project_code` for the manifest file ``path`` (its ``stamp``: size,
+    mtime_ns, inode), as a tuple of str.
+
+    Remembered per manifest file and stamp (a rewritten manifest is read again) as long as the loaded project
+    modules are the same: sys.modules as long as it was and every module of the last comparison still loaded
+    under its name (a module imported, removed or replaced since changes one or the other); otherwise (and the
+    first time) sys.modules is scanned and compared. A loaded module's file digest is taken once per process
+    (:func:`_loaded_file_digest`). SlaveConfigurationError when the manifest is unreadable.
+    """
+    key = (path, stamp)
+    known = _PROJECT_CODE_CHECKS.get(key)
+    if known is not None and known[0] == len(sys.modules) and \
+            all(sys.modules.get(name) is module for name, module in known[1]):
+        return known[2]
+    try:
+        with open(path) as fh:
+            files = json.load(fh).get("files", {})
+    except (OSError, ValueError, AttributeError) as err:
+        raise SlaveConfigurationError(f"resources/{MANIFEST}: {err}") from None
+    size = len(sys.modules)
+    loaded = _loaded_project_modules()
+    warnings = []
+    for name, module in loaded:
+        mpath = module.__file__
+        rel = name.replace(".", "/") + ("/__init__.py" if mpath.endswith("__init__.py") else ".py")
+        expected = files.get(rel)
+        if expected is None:
+            continue
+        digest = _loaded_file_digest(mpath)
+        if digest is not None and digest != expected:
+            warnings.append(f"{rel}: the loaded copy ({mpath}) differs from this FMU's resources copy; "
+                            f"rebuild the FMUs (python -m fmus build)")
+    if len(_PROJECT_CODE_CHECKS) >= 256:        # many FMU copies in one process: keep the memory bounded
+        _PROJECT_CODE_CHECKS.clear()
+    _PROJECT_CODE_CHECKS[key] = (size, loaded, tuple(warnings))
+    return tuple(warnings)
 
 
 @functools.lru_cache(maxsize=None)

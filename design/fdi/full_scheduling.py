@@ -204,7 +204,7 @@ class FullScheduling:
             out.append(f[i] - sum(a * v for a, v in zip(row, y)))
         return out
 
-    def rates_and_directions(self, y, h, u, wind=None):
+    def rates_and_directions(self, y, h, u, wind=None, full=False):
         """f(x, h, u) and the fault directions df/du at the measured state.
 
         Parameters
@@ -214,12 +214,15 @@ class FullScheduling:
         u : sequence (7,), thrust (N) and the surface deflections (rad), :attr:`inputs` order
         wind : list of 9 floats or None, the wind input of the rigid-body equations (:meth:`gust_wind`: the
             translational gust the air data show); None: calm air
+        full : bool, also return the rigid-body rates of all 12 states there (the ``base`` of
+            :meth:`gust_directions` and :meth:`air_data_directions` at the same point and wind)
 
         Returns
         -------
         f : list of len(rows) floats, dx/dt of the rows (m/s^2, rad/s, rad/s^2)
         directions : list of len(channels) lists of len(rows) floats, one per channel (:attr:`channels`
             order): the column df/du_c (per N for thrust, per rad for a surface)
+        f_full : list of 12 floats, only with ``full``: dx/dt of every rigid-body state
 
         Raises
         ------
@@ -238,7 +241,7 @@ class FullScheduling:
             du[c] += step
             g = self.rigid_body.rates(x, du, wind=wind)
             directions.append([(g[i] - f_full[i]) / step for i in rows])
-        return f, directions
+        return (f, directions, f_full) if full else (f, directions)
 
     def _state(self, y, h):
         x = [0.0] * 12
@@ -247,7 +250,7 @@ class FullScheduling:
         x[self._h] = float(h)
         return x
 
-    def gust_directions(self, y, h, u, wind=None, components=range(6)):
+    def gust_directions(self, y, h, u, wind=None, components=range(6), base=None):
         """The gust directions df/d(gust) at the measured state (the columns W of the wind's input).
 
         Parameters
@@ -255,6 +258,8 @@ class FullScheduling:
         y : sequence (len(states),), :attr:`states` order; h : float, m; u : sequence (7,), :attr:`inputs` order
         wind : list of 9 floats or None, the wind the directions are taken at (None: calm air)
         components : indices into :data:`GUST_COMPONENTS` (default all six)
+        base : list of 12 floats or None, the rigid-body rates at (y, h, u) and ``wind`` when the caller has them
+            (:meth:`rates_and_directions` with ``full``); None: computed here
 
         Returns
         -------
@@ -264,7 +269,7 @@ class FullScheduling:
         x = self._state(y, h)
         u = [float(v) for v in u]
         rows = self._rows
-        f_full = self.rigid_body.rates(x, u, wind=wind)
+        f_full = self.rigid_body.rates(x, u, wind=wind) if base is None else base
         out = []
         for j in components:
             step = GUST_STEPS[j]
@@ -274,7 +279,7 @@ class FullScheduling:
             out.append([(g[i] - f_full[i]) / step for i in rows])
         return out
 
-    def air_data_directions(self, y, h, u, air, y_air=None, components=range(3)):
+    def air_data_directions(self, y, h, u, air, y_air=None, components=range(3), base=None):
         """df/d(air data) at the measured state, through the translational gust the air data show.
 
         Parameters
@@ -283,6 +288,8 @@ class FullScheduling:
         air : sequence (3,), V_air (m/s), alpha_air, beta_air (rad) relative to the gusting air
         y_air : sequence (len(states),), the measured state the gust is reconstructed at (default y)
         components : indices into :data:`AIR_DATA_INPUTS` of the measured air data (default all three)
+        base : list of 12 floats or None, the rigid-body rates at (y, h, u) and the wind :meth:`gust_wind` (y_air,
+            air) when the caller has them; None: computed here
 
         Returns
         -------
@@ -294,7 +301,7 @@ class FullScheduling:
         u = [float(v) for v in u]
         rows = self._rows
         y_air = y if y_air is None else y_air
-        f_full = self.rigid_body.rates(x, u, wind=self.gust_wind(y_air, air))
+        f_full = self.rigid_body.rates(x, u, wind=self.gust_wind(y_air, air)) if base is None else base
         out = []
         for k in components:
             step = AIR_DATA_STEPS[k]

@@ -134,24 +134,37 @@ def projection_rows(directions, groups):
     """
     L = np.asarray(directions, dtype=float)
     n, m = L.shape
-    G = len(groups)
-    if G == 0:
+    if len(groups) == 0:
         return np.zeros((0, n)), np.zeros(0)
+    mask, first = _group_masks(m, groups)
     # one batched SVD for every group: the others' directions with the group's own columns zeroed
     # (a zero column adds nothing to the span; the rank cut is relative to the largest singular value)
-    mask = np.ones((G, m))
-    for g, members in enumerate(groups):
-        mask[g, list(members)] = 0.0
-    Q, s, _ = np.linalg.svd(L[None, :, :] * mask[:, None, :], full_matrices=False)
-    keep = (s > s[:, :1] * 1e-12) & (s[:, :1] > 0.0)
-    own = L[:, [members[0] for members in groups]].T                      # (G, n)
-    p = own - np.einsum("gnk,gk->gn", Q, np.einsum("gnk,gn->gk", Q, own) * keep)
-    pp = np.einsum("gn,gn->g", p, p)
-    norm_own = np.linalg.norm(own, axis=1)
+    Q, s, _ = np.linalg.svd(L * mask, full_matrices=False)             # Q (G, n, k), s (G, k)
+    Q = Q * ((s > s[:, :1] * 1e-12) & (s[:, :1] > 0.0))[:, None, :]   # the basis of each group's others' span
+    own = L.T[first]                                                    # (G, n)
+    p = own - (Q @ (own[:, None, :] @ Q).transpose(0, 2, 1))[:, :, 0]
+    pp = (p * p).sum(axis=1)
+    norm_own = np.sqrt((own * own).sum(axis=1))
     sines = np.where(norm_own > 0.0, np.sqrt(pp) / np.where(norm_own > 0.0, norm_own, 1.0), 0.0)
     # h^T own = p^T own / |p|^2 = 1 (own - p lies in the others' span)
     H = np.where(pp[:, None] > 0.0, p / np.where(pp > 0.0, pp, 1.0)[:, None], 0.0)
     return H, sines
+
+
+_MASKS = {}
+
+
+def _group_masks(m, groups):
+    """(mask (G, 1, m): 0 at the group's own channels, 1 elsewhere; the groups' first channels (G,) int), kept per
+    (m, groups)."""
+    key = (m, tuple(map(tuple, groups)))
+    masks = _MASKS.get(key)
+    if masks is None:
+        mask = np.ones((len(groups), 1, m))
+        for g, members in enumerate(key[1]):
+            mask[g, 0, list(members)] = 0.0
+        masks = _MASKS[key] = (mask, np.array([members[0] for members in key[1]], dtype=int))
+    return masks
 
 
 def weighted_projection_rows(directions, groups, R):
@@ -316,21 +329,22 @@ class ScheduledProjectionBank:
                 "air_inputs": list(self.air_inputs), "decay_rate": float(self.decay_rate), "wind_weight": weight,
                 "air_noise_std": None if self.air_noise_std is None else [float(v) for v in self.air_noise_std]}
 
-    def weight(self, y, h, u, dt, air_point=None):
+    def weight(self, y, h, u, dt, air_point=None, base=None):
         """R at a point: W diag(gust_std^2) W^T + c_n(dt) diag(noise_std^2) (W the gust directions there);
         with ``air_point`` = (y_air, air), the measured state and air data of the step's first point, the
         rotational gust directions at the gust they show, plus c_a(dt) J diag(air_noise_std^2) J^T (module
-        docstring)."""
+        docstring). ``base``: the rigid-body rates (12,) at the point and that gust, when the caller has them
+        (:meth:`~design.fdi.full_scheduling.FullScheduling.rates_and_directions` with ``full``)."""
         gust_std, noise_std = self.wind_weight
         cn = noise_variance_gain(self.decay_rate, dt)
         if air_point is None:
-            W = np.array(self.scheduling.gust_directions(y, h, u)).T * gust_std
+            W = np.array(self.scheduling.gust_directions(y, h, u, base=base)).T * gust_std
             return W @ W.T + np.diag(cn * noise_std ** 2)
         y_air, air = air_point
         W = np.array(self.scheduling.gust_directions(y, h, u, self.scheduling.gust_wind(y_air, air),
-                                                     (3, 4, 5))).T * gust_std[3:]
-        J = np.array(self.scheduling.air_data_directions(y, h, u, air, y_air, range(len(self.air_inputs)))).T \
-            * self.air_noise_std
+                                                     (3, 4, 5), base)).T * gust_std[3:]
+        J = np.array(self.scheduling.air_data_directions(y, h, u, air, y_air, range(len(self.air_inputs)),
+                                                         base)).T * self.air_noise_std
         return W @ W.T + np.diag(cn * noise_std ** 2) + air_data_noise_gain(self.decay_rate, dt) * (J @ J.T)
 
     def _air3(self, y, air):
@@ -378,10 +392,12 @@ class ScheduledProjectionBank:
         hm = 0.5 * (h0 + h)
         um = 0.5 * (u0 + np.asarray(u, dtype=float))
         if air0 is not None:         # the translational gust of the step, from its first point's air data
-            f, directions = self.scheduling.rates_and_directions(ym, hm, um, self.scheduling.gust_wind(y0, air0))
+            f, directions, full = self.scheduling.rates_and_directions(ym, hm, um, self.scheduling.gust_wind(y0, air0),
+                                                                       full=True)
         else:
-            f, directions = self.scheduling.rates_and_directions(ym, hm, um)
-        H, sines = projection_rows(np.array(directions).T, self.groups)
+            f, directions, full = self.scheduling.rates_and_directions(ym, hm, um, full=True)
+        L = np.array(directions).T
+        H, sines = projection_rows(L, self.groups)
         self.sines = sines
         low = int(np.argmin(sines))
         if sines[low] < SINE_FLOOR:
@@ -391,7 +407,7 @@ class ScheduledProjectionBank:
         if self.wind_weight is not None:         # the least-variance rows (wind and noise) among the blind ones
             air_point = None if air0 is None else (y0, air0)
             try:
-                H = weighted_projection_rows(np.array(directions).T, self.groups, self.weight(ym, hm, um, dt, air_point))
+                H = weighted_projection_rows(L, self.groups, self.weight(ym, hm, um, dt, air_point, full))
             except np.linalg.LinAlgError:
                 raise ScheduledProjectionError(f"wind weight: not positive definite at V = {ym[0]:.4g} m/s, "
                                                f"alpha = {ym[1]:.4g} rad") from None

@@ -42,6 +42,7 @@ slope exactly the interpolated derivative; linear beyond the end conditions).
 Everything is evaluated with plain arithmetic on real or complex numbers
 (complex-step differentiation through Mach and altitude works).
 """
+import bisect
 import math
 
 import numpy as np
@@ -121,6 +122,7 @@ class DerivativeTableAero:
             self.values.append(filled)
         self._integrals = [(_E[n], _E[d]) for n, d in self.mach_integrals.items()]
         self._lists = [(m.tolist(), [row for row in v]) for m, v in zip(self.mach, self.values)]
+        self._level_list = self.levels.tolist()
 
     def native_constants(self):
         """The table the native backend's C derivative-table model evaluates (fmus/native/codegen.py), as plain
@@ -147,7 +149,7 @@ class DerivativeTableAero:
             return self._at_level(0, mach)
         if hr >= levels[-1]:
             return self._at_level(len(levels) - 1, mach)
-        k = int(np.searchsorted(levels, hr, side="right")) - 1
+        k = bisect.bisect_right(self._level_list, hr) - 1          # np.searchsorted(levels, hr, "right") - 1
         w = (altitude - levels[k]) / (levels[k + 1] - levels[k])
         return (1.0 - w) * self._at_level(k, mach) + w * self._at_level(k + 1, mach)
 
@@ -192,8 +194,7 @@ class DerivativeTableAero:
         _, _, rho, a = isa(h)
         mach = V / a
         c = self.entries(mach, h).tolist()
-        cplx = isinstance(alpha, complex) or isinstance(V, complex) or isinstance(h, complex) \
-            or any(isinstance(v, complex) for v in u) or any(isinstance(v, complex) for v in x[:6])
+        cplx = isinstance(sum(x[:6], h) + sum(u), complex)      # complex if any of them is (complex-step)
         if cplx:
             import cmath as lib
         else:

@@ -202,20 +202,41 @@ def _simulate_manoeuvre(rb, point, fault_channel, fault, t_end=15.0, dt=0.01, su
     return np.array(ts), np.array(ys), np.array(hs), np.array(us)
 
 
+#: {(id of the rigid body, channel, size, dt, what): result} of the manoeuvres with a step fault from 3 s and
+#: of the bank flown on them: three tests read the elevator one at dt = 0.01 s (the same flight each time).
+_FLOWN = {}
+
+
+def _step_fault_manoeuvre(rb, point, channel, size, dt=0.01):
+    """:func:`_simulate_manoeuvre` with a fault of ``size`` on ``channel`` (a name) from 3 s and dt / sub = 1 ms,
+    flown once per module run (the arrays are read, never written, by the tests)."""
+    from design.fdi.full_scheduling import CHANNEL_INPUTS
+    key = (id(rb), channel, size, dt, "manoeuvre")
+    if key not in _FLOWN:
+        _FLOWN[key] = _simulate_manoeuvre(rb, point, CHANNEL_INPUTS.index(channel), lambda s: size * (s >= 3.0),
+                                          dt=dt, sub=int(round(0.1 / dt)))
+    return _FLOWN[key]
+
+
 def _bank_on_trajectory(rb, point, channel, size, dt=0.01):
+    """(the bank after the flight, t, y, residuals (k, groups)) of the bank of the build's artifacts on
+    :func:`_step_fault_manoeuvre`, computed once per module run."""
     import json
-    from design.fdi.full_scheduling import CHANNEL_INPUTS, FullScheduling
+    from design.fdi.full_scheduling import FullScheduling
     from design.fdi.scheduled_projection import ScheduledProjectionBank
+    key = (id(rb), channel, size, dt, "bank")
+    if key in _FLOWN:
+        return _FLOWN[key]
     bank_file = json.load(open(os.path.join(ARTIFACTS, "fdi_full_bank.json")))
     bank = ScheduledProjectionBank(bank_file, FullScheduling(bank_file["scheduling"], rb))
-    t, y, h, u = _simulate_manoeuvre(rb, point, CHANNEL_INPUTS.index(channel), lambda s: size * (s >= 3.0), dt=dt,
-                                     sub=int(round(0.1 / dt)))
+    t, y, h, u = _step_fault_manoeuvre(rb, point, channel, size, dt)
     r = []
     for k in range(len(t)):
         air = calm_air_data(bank_file, y[k])
         r.append(bank.residuals(y[k], h[k], u[k], air))
         bank.advance(y[k], h[k], u[k], dt, r[-1], air)
-    return bank, t, y, np.array(r)
+    _FLOWN[key] = bank, t, y, np.array(r)
+    return _FLOWN[key]
 
 
 def calm_air_data(bank_file, y):
@@ -277,7 +298,7 @@ def test_projecting_before_the_filter_removes_the_memory_error(reference):
     sched = FullScheduling(bank_file["scheduling"], rb)
     H_ref, _ = projection_rows(B_ref, groups)
     dt = 0.01
-    t, y, h, u = _simulate_manoeuvre(rb, point, CHANNEL_INPUTS.index("elevator"), lambda s: 0.02 * (s >= 3.0))
+    t, y, h, u = _step_fault_manoeuvre(rb, point, "elevator", 0.02, dt)      # sub 10, as the default
     a = m.exp(-bank_file["decay_rate_1_s"] * dt)
     e, r_bank = np.zeros(8), 0.0
     peak = {"frozen": 0.0, "observer": 0.0, "bank": 0.0}

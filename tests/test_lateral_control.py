@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from fmu_test_support import ARTIFACTS, REPO, SingleFmu, built_fmus
+from fmu_test_support import ARTIFACTS, REPO, SingleFmu, built_fmus, built_native_fmus
 
 SCENARIOS = os.path.join(REPO, "harness", "scenarios")
 
@@ -25,6 +25,15 @@ def small_design():
 @pytest.fixture(scope="module")
 def fmu_dir():
     return built_fmus()
+
+
+@pytest.fixture(scope="module")
+def library_fmu_dir():
+    """The native FMI 2.0 FMUs, for the library scenarios flown here (heading_change, roll_step): their pythonfmu
+    flights are tests/test_native_fmus.py's (test_native_loop_equals_pythonfmu_loop flies each library scenario
+    through both backends, meets its [expect] table and holds the two runs within 1e-9 of each other), so the
+    same flight is not flown through the pythonfmu FMUs twice; the bounds checked here are degrees and m/s."""
+    return built_native_fmus(2)
 
 
 def test_gains_are_the_grid_values_at_nodes_and_bilinear_between(small_design):
@@ -132,10 +141,10 @@ def _run(name, tmp_path, fmu_dir, **edits):
     return summary, {c: data[:, i] for i, c in enumerate(columns)}
 
 
-def test_heading_change_scenario_through_the_fmus(fmu_dir, tmp_path):
+def test_heading_change_scenario_through_the_fmus(library_fmu_dir, tmp_path):
     """heading_change.toml: +30 deg at 10 s, back at 60 s; the heading follows within 1 deg after
     30 s, sideslip stays below 1 deg (coordinated turns), the airspeed within 1 m/s of the trim."""
-    summary, d = _run("heading_change", tmp_path, fmu_dir)
+    summary, d = _run("heading_change", tmp_path, library_fmu_dir)
     assert summary["status"] == "completed" and summary["lateral_controller"]
     assert summary["fdi_bank"] == "full" and summary["false_alarms"] == []     # the default with a heading command
     t, psi, ref = d["time"], d["psi"], d["heading_ref"]
@@ -146,8 +155,8 @@ def test_heading_change_scenario_through_the_fmus(fmu_dir, tmp_path):
     assert np.max(np.abs(d["V"] - 25.0)) < 1.0
 
 
-def test_roll_step_scenario_holds_the_bank_angle(fmu_dir, tmp_path):
-    summary, d = _run("roll_step", tmp_path, fmu_dir)
+def test_roll_step_scenario_holds_the_bank_angle(library_fmu_dir, tmp_path):
+    summary, d = _run("roll_step", tmp_path, library_fmu_dir)
     t, phi, ref = d["time"], d["phi"], d["roll_ref"]
     for t0, t1 in ((20.0, 30.0), (50.0, 60.0)):
         w = (t >= t0) & (t < t1)

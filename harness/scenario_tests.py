@@ -49,6 +49,7 @@ class CaseResult:
     error: str = None
     duration_s: float = 0.0
     summary: dict = None                             # the run's summary (None when the run failed)
+    result: object = None                            # the logged harness.master.Result (run_case keep_result)
 
     @property
     def failed_outcomes(self):
@@ -203,11 +204,13 @@ def keyword_matcher(expression):
 
 
 # ---------------------------------------------------------------------------------------------- running
-def run_case(case, out_dir=None, build_missing=False):
+def run_case(case, out_dir=None, build_missing=False, keep_result=False):
     """Run one Case and evaluate its expectations -> CaseResult.
 
     ``out_dir`` None: nothing is written (only the summary is kept); else the run's files go there. A run
     that stops midway is a result with ``failure`` set (its expectations then only see the status).
+    ``keep_result``: the CaseResult also holds the logged :class:`harness.master.Result` of a run that
+    completed (its time series, what ``timeseries.csv`` would hold), for a caller that compares runs.
     SIGINT (RunInterrupted, KeyboardInterrupt) is not caught."""
     from harness.run import RunFailed, RunInterrupted, run_scenario
     sc = case.scenario
@@ -223,12 +226,14 @@ def run_case(case, out_dir=None, build_missing=False):
     except (ValueError, OSError) as err:     # ScenarioError, WiringError, a missing file: the case cannot run
         error = f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
         return CaseResult(case.case_id, case.name, case.path, duration_s=time.perf_counter() - start, error=error)
+    result = None
     if summary is not None:
         result = summary.pop("result")
         series = {"time": result.time} | {c: result.column(c) for c in result.columns}
     outcomes = evaluate(sc.expect, summary, series, sc.faults, sc.grace, failure)
     return CaseResult(case.case_id, case.name, case.path, outcomes, failure=failure,
-                      duration_s=time.perf_counter() - start, summary=summary)
+                      duration_s=time.perf_counter() - start, summary=summary,
+                      result=result if keep_result else None)
 
 
 def run_cases(cases, workers=1, out_dir=None, report=None):

@@ -34,9 +34,19 @@ def _timeseries(path):
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
 
 
-def _run(scenario, fmu_dir, out):
+def _table(result):
+    """(names, ndarray (n, 1 + columns)) of a harness.master.Result: the table ``timeseries.csv`` holds (header
+    and rows of harness.report.write_timeseries; the CSV's %.17g reads back to these numbers exactly)."""
+    return ["time"] + list(result.columns), np.column_stack([result.time, result.data])
+
+
+def _run(scenario, fmu_dir):
+    """(summary, names, table) of a run that writes no file (the comparisons need the time series, not the
+    plots and files of ``harness run``, which tests/test_harness.py and tests/test_scenario_tests.py check)."""
     from harness.run import run_scenario
-    return run_scenario(scenario, out, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None)
+    summary = run_scenario(scenario, None, fmu_dir=fmu_dir, progress=False, build_missing=False, log=None,
+                           write_files=False, keep_result=True)
+    return (summary, *_table(summary.pop("result")))
 
 
 def _scenario_aircraft(scenario):
@@ -44,13 +54,14 @@ def _scenario_aircraft(scenario):
     return load_scenario(scenario).aircraft
 
 
-def _run_case(scenario, fmu_dir, out):
-    """The scenario through the scenario-test runner (python -m harness test): its [expect] table must hold."""
+def _run_case(scenario, fmu_dir):
+    """The scenario through the scenario-test runner (python -m harness test, no files written): its [expect]
+    table must hold -> (summary, names, table of the time series)."""
     from harness.scenario_tests import format_case, prepare_case, run_case
     case = prepare_case(scenario, {None: fmu_dir}, build_missing=False, log=None)
-    result = run_case(case, out)
+    result = run_case(case, keep_result=True)
     assert result.passed, "\n".join(format_case(result))
-    return result.summary
+    return (result.summary, *_table(result.result))
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[os.path.basename(s)[:-5] for s in SCENARIOS])
@@ -62,11 +73,8 @@ def test_native_loop_equals_pythonfmu_loop(scenario):
     from models.plant import AircraftPlant
     aircraft = _scenario_aircraft(scenario)
     STATE_NAMES = AircraftPlant(load_aircraft(aircraft)).state_names
-    with tempfile.TemporaryDirectory() as tmp:
-        s_py = _run_case(scenario, built_fmus(aircraft), os.path.join(tmp, "py"))
-        s_c = _run_case(scenario, built_native_fmus(2, aircraft), os.path.join(tmp, "c"))
-        names_py, py = _timeseries(os.path.join(tmp, "py", "timeseries.csv"))
-        names_c, c = _timeseries(os.path.join(tmp, "c", "timeseries.csv"))
+    s_py, names_py, py = _run_case(scenario, built_fmus(aircraft))
+    s_c, names_c, c = _run_case(scenario, built_native_fmus(2, aircraft))
     assert names_c == names_py and c.shape == py.shape
     col = {n: i for i, n in enumerate(names_py)}
     for name in STATE_NAMES:
@@ -130,11 +138,8 @@ def test_native_full_model_bank_loop_equals_pythonfmu_loop(channel, kind):
     from harness.scenario import parse_scenario
     from models.plant import STATE_NAMES
     sc = parse_scenario(fault_scenario(channel, kind, start=10.0, stop=20.0, stop_time=30.0))
-    with tempfile.TemporaryDirectory() as tmp:
-        s_py = _run(sc, built_fmus(), os.path.join(tmp, "py"))
-        s_c = _run(sc, built_native_fmus(2), os.path.join(tmp, "c"))
-        names_py, py = _timeseries(os.path.join(tmp, "py", "timeseries.csv"))
-        names_c, c = _timeseries(os.path.join(tmp, "c", "timeseries.csv"))
+    s_py, names_py, py = _run(sc, built_fmus())
+    s_c, names_c, c = _run(sc, built_native_fmus(2))
     assert names_c == names_py and c.shape == py.shape
     col = {n: i for i, n in enumerate(names_py)}
     for name in STATE_NAMES:

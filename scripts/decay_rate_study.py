@@ -73,6 +73,17 @@ def rerated(runs, rate, new_rate):
     return out
 
 
+def kind_cells(row):
+    """The table cells "detected of runs, median delay (s)" of one candidate row of harness.thresholds.choose,
+    for bias, loss of effectiveness and stuck ("-" for a kind the design has not on the residual)."""
+    cells = []
+    for kind in ("bias", "loss_of_effectiveness", "stuck"):
+        n = row.get("fault_runs_by_kind", {}).get(kind, 0)
+        d = row.get("median_delay_by_kind_s", {}).get(kind)
+        cells.append("-" if not n else f"{row['detected_by_kind'][kind]} of {n}, {'-' if d is None else f'{d:.2f}'}")
+    return cells
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("work", help="the --work folder of python -m harness thresholds (its design_runs.pkl)")
@@ -112,12 +123,7 @@ def main(argv=None):
                                design_rate=design_rate)
         for c in channels:
             for row in table[c]:
-                cells = []
-                for kind in ("bias", "loss_of_effectiveness", "stuck"):
-                    n = row.get("fault_runs_by_kind", {}).get(kind, 0)
-                    d = row.get("median_delay_by_kind_s", {}).get(kind)
-                    cells.append("-" if not n else
-                                 f"{row['detected_by_kind'][kind]} of {n}, {'-' if d is None else f'{d:.2f}'}")
+                cells = kind_cells(row)
                 mark = "*" if row["window_s"] == chosen[c]["window"] else ""
                 print(f"| {lam:g} | {c} | {row['window_s']:g}{mark} | {row['threshold']:.4g} | "
                       + " | ".join(cells) + f" | {'yes' if meets_delay(row) else 'no'} |")
@@ -149,12 +155,7 @@ def main(argv=None):
             chosen, table = choose(mine, ["thrust"], campaign.target_false_alarms_per_hour, windows=(0.0,),
                                    rule=rule, design_rate=per)
             row = table["thrust"][0]
-            cells = []
-            for kind in ("bias", "loss_of_effectiveness", "stuck"):
-                n = row.get("fault_runs_by_kind", {}).get(kind, 0)
-                d = row.get("median_delay_by_kind_s", {}).get(kind)
-                cells.append("-" if not n else
-                             f"{row['detected_by_kind'][kind]} of {n}, {'-' if d is None else f'{d:.2f}'}")
+            cells = kind_cells(row)
             b = detectability_bound(mine, chosen)["thrust"]["overall"]["bias"]
             print(f"| {T:g} | {row['threshold']:.4g} | " + " | ".join(cells) + f" | {b:.4g} |")
     return 0
